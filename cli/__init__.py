@@ -1,0 +1,1 @@
+"""The `ngsim` command line: one module per command, no logic of its own."""

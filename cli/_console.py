@@ -1,0 +1,33 @@
+"""Consoles and the one place where library errors become exit codes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
+import typer
+from rich.console import Console
+
+from ngsim_pipeline.errors import NgsimError
+
+console = Console()
+err_console = Console(stderr=True)
+
+T = TypeVar("T")
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Turn an NgsimError into a one-line message on stderr and exit code 1."""
+    try:
+        yield
+    except NgsimError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        raise typer.Exit(code=1) from None
+
+
+def run(fn: Callable[..., T], *args: object, **kwargs: object) -> T:
+    """Call one library function, with user errors handled as above."""
+    with user_errors():
+        return fn(*args, **kwargs)

@@ -1,0 +1,11 @@
+"""`ngsim synth` (placeholder until its issue lands)."""
+
+import typer
+
+app = typer.Typer()
+
+
+@app.command("synth")
+def main() -> None:
+    """Not built yet."""
+    raise typer.Exit(code=2)

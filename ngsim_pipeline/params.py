@@ -1,0 +1,84 @@
+"""Every rule of the SPEC as one named parameter; the defaults are the paper's preset.
+
+The field names are the ``$names`` bound into ``sql/``: a test checks that every
+``$name`` a SQL file uses is a field here, so no threshold lives anywhere else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class BuildParams:
+    """The selection and sample rules of SPEC §2-§3 (paper preset by default)."""
+
+    # ---------- which recordings (SPEC §2, last paragraph)
+    # Locations built from a combined CSV; per-segment files are built whatever their site.
+    combined_locations: tuple[str, ...] = ("us-101",)
+
+    # ---------- target criteria (SPEC §2)
+    max_lane_id: int = 6  # T1: every row has lane_id <= this (7 on-ramp, 8 off-ramp)
+    required_lane_changes: int = 1  # T2: exactly this many lane changes
+    min_track_length_ft: float = 1000.0  # T3: max(local_y) - min(local_y) >= this
+    lc_local_y_min_ft: float = 300.0  # T4: local_y at the lane-change frame >= this
+    lc_local_y_max_ft: float = 1900.0  # T4: ... and <= this
+    lateral_window_frames: int = 60  # T5: window [lc - w, lc + w)
+    min_lateral_move_ft: float = 10.0  # T5: max(local_x) - min(local_x) > this
+
+    # ---------- samples (SPEC §3)
+    candidate_half_window_frames: int = 130  # candidates t in [lc - w, lc + w)
+    history_frames: int = 30  # history t - 30 .. t (31 frames)
+    future_frames: int = 50  # future t + 1 .. t + 50
+    history_step_frames: int = 2  # 16 history points
+    future_step_frames: int = 5  # 10 future points
+
+    # ---------- split (SPEC §3, Split)
+    split: str = "random"  # "random" (paper) or "vehicle"
+    val_size: float = 10000.0  # a count (>= 1) or a fraction (< 1)
+    test_size: float = 0.0  # optional held-out test split, taken after validation
+    seed: int = 0
+    # A requested count of half the samples or more falls back to the paper's share.
+    fallback_val_fraction: float = 10000.0 / 63176.0
+
+    @property
+    def history_points(self) -> int:
+        """Number of down-sampled history points (16 for the paper)."""
+        return self.history_frames // self.history_step_frames + 1
+
+    @property
+    def future_points(self) -> int:
+        """Number of down-sampled future points (10 for the paper)."""
+        return self.future_frames // self.future_step_frames
+
+    def replace(self, **changes: Any) -> BuildParams:
+        """A copy with some fields changed, checked like the constructor."""
+        return dataclasses.replace(self, **changes)
+
+    def __post_init__(self) -> None:
+        from ngsim_pipeline.errors import NgsimError
+
+        if self.split not in ("random", "vehicle"):
+            raise NgsimError(f"split must be 'random' or 'vehicle', got {self.split!r}")
+        if self.history_frames % self.history_step_frames:
+            raise NgsimError("history_frames must be a multiple of history_step_frames")
+        if self.future_frames % self.future_step_frames:
+            raise NgsimError("future_frames must be a multiple of future_step_frames")
+        if self.val_size < 0 or self.test_size < 0:
+            raise NgsimError("val_size and test_size must be >= 0")
+        if self.lc_local_y_min_ft > self.lc_local_y_max_ft:
+            raise NgsimError("lc_local_y_min_ft must be <= lc_local_y_max_ft")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict (tuples as lists), keys sorted."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["combined_locations"] = list(self.combined_locations)
+        return dict(sorted(out.items()))
+
+
+PAPER_PRESET = BuildParams()
+PRESETS: dict[str, BuildParams] = {"paper": PAPER_PRESET}
+
+__all__ = ["BuildParams", "PAPER_PRESET", "PRESETS"]
