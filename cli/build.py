@@ -1,11 +1,118 @@
-"""`ngsim build` (placeholder until its issue lands)."""
+"""`ngsim build`: the STP dataset of SPEC §2-§5 as Parquet shards."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+from rich.table import Table
+
+from cli._console import console, user_errors
 
 app = typer.Typer()
 
 
+def _parse_overrides(pairs: list[str]) -> dict[str, str]:
+    from ngsim_pipeline.errors import NgsimError
+
+    overrides = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or not name.strip():
+            raise NgsimError(f"--set expects NAME=VALUE, got {pair!r}")
+        overrides[name.strip()] = value.strip()
+    return overrides
+
+
 @app.command("build")
-def main() -> None:
-    """Not built yet."""
-    raise typer.Exit(code=2)
+def main(
+    inputs: Annotated[
+        list[Path],
+        typer.Argument(
+            help="NGSIM files or folders (txt, csv, combined; .gz, .zip), or a database"
+            " written by `ngsim ingest`."
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Build folder to write.")],
+    preset: Annotated[str, typer.Option(help="Parameter preset.")] = "paper",
+    split: Annotated[
+        str | None, typer.Option(help="random (paper) or vehicle (no target in two splits).")
+    ] = None,
+    val_size: Annotated[
+        float | None, typer.Option(help="Validation samples: a count, or a fraction below 1.")
+    ] = None,
+    test_size: Annotated[
+        float | None, typer.Option(help="Test samples, held out after validation.")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of the split's hashes.")] = None,
+    location: Annotated[
+        str | None,
+        typer.Option(
+            help="Site of per-segment files that do not tell it; for a combined CSV,"
+            " the location to build (default us-101)."
+        ),
+    ] = None,
+    segment: Annotated[
+        str | None, typer.Option(help="Segment name for a single per-segment file.")
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override one rule: NAME=VALUE (see `ngsim_pipeline.params`)."),
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing build in --out.")] = False,
+    quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
+) -> None:
+    """Select targets, build samples and write shards + manifest.json (atomically)."""
+    with user_errors():
+        from ngsim_pipeline.build import build
+        from ngsim_pipeline.errors import NgsimError
+        from ngsim_pipeline.params import PRESETS
+
+        if preset not in PRESETS:
+            raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
+        overrides = _parse_overrides(set_ or [])
+        for name, value in (
+            ("split", split),
+            ("val_size", val_size),
+            ("test_size", test_size),
+            ("seed", seed),
+        ):
+            if value is not None:
+                overrides[name] = str(value)
+        params = PRESETS[preset].with_overrides(overrides)
+        result = build(
+            inputs,
+            out,
+            params=params,
+            location=location,
+            segment=segment,
+            force=force,
+            progress=not quiet,
+        )
+    manifest = result.manifest
+    table = Table(title="Target funnel (vehicles still selected after each criterion)")
+    for column in (
+        "segment",
+        "vehicles",
+        "T1 ramp",
+        "T2 one LC",
+        "T3 length",
+        "T4 LC area",
+        "T5 lateral",
+    ):
+        table.add_column(column, justify="left" if column == "segment" else "right")
+    for seg, counts in manifest["funnel"].items():
+        table.add_row(seg, *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")))
+    console.print(table)
+    for seg, counts in manifest["funnel"].items():
+        console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
+    counts = manifest["counts"]
+    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
+    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
+    if manifest["split"]["val_fell_back_to_paper_share"]:
+        console.print(
+            f"[yellow]note:[/] --val-size {manifest['split']['requested_val_size']:g} is half the"
+            f" samples or more; validation uses the paper's share: {manifest['split']['n_val']:,}"
+        )
+    console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")

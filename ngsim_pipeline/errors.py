@@ -13,7 +13,9 @@ class NgsimError(Exception):
 class InputError(NgsimError):
     """Bad NGSIM input: names the file, the line or column, and what was expected."""
 
-    def __init__(self, path: str, problem: str, *, line: int | None = None, column: str | None = None):
+    def __init__(
+        self, path: str, problem: str, *, line: int | None = None, column: str | None = None
+    ):
         self.path = str(path)
         self.problem = problem
         self.line = line

@@ -71,6 +71,42 @@ class BuildParams:
         if self.lc_local_y_min_ft > self.lc_local_y_max_ft:
             raise NgsimError("lc_local_y_min_ft must be <= lc_local_y_max_ft")
 
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> BuildParams:
+        """Parameters from a manifest's `params` (derived and unknown keys ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        kept = {k: v for k, v in values.items() if k in names}
+        if "combined_locations" in kept:
+            kept["combined_locations"] = tuple(kept["combined_locations"])
+        return cls(**kept)
+
+    def with_overrides(self, overrides: dict[str, str]) -> BuildParams:
+        """A copy with fields set from text (`--set name=value`), converted by field type."""
+        from ngsim_pipeline.errors import NgsimError
+
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        changes: dict[str, Any] = {}
+        for name, text in overrides.items():
+            if name not in fields:
+                known = ", ".join(sorted(fields))
+                raise NgsimError(f"unknown parameter {name!r}; known parameters: {known}")
+            current = getattr(self, name)
+            try:
+                if isinstance(current, bool):
+                    changes[name] = text.lower() in ("1", "true", "yes")
+                elif isinstance(current, int):
+                    changes[name] = int(text)
+                elif isinstance(current, float):
+                    changes[name] = float(text)
+                elif isinstance(current, tuple):
+                    changes[name] = tuple(part.strip() for part in text.split(",") if part.strip())
+                else:
+                    changes[name] = text
+            except ValueError:
+                kind = type(current).__name__
+                raise NgsimError(f"parameter {name} expects {kind}, got {text!r}") from None
+        return self.replace(**changes)
+
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (tuples as lists), keys sorted."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -1,0 +1,151 @@
+"""Why one vehicle was or was not selected, and what became of its candidate frames."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.inspect import open_build
+
+
+@dataclass(frozen=True)
+class CriterionCheck:
+    """One target criterion: what was measured against which threshold, and the verdict."""
+
+    code: str
+    name: str
+    measured: str
+    rule: str
+    passed: bool | None  # None: cannot be measured (no lane change)
+
+    @property
+    def verdict(self) -> str:
+        """'pass', 'fail' or 'n/a'."""
+        return {True: "pass", False: "fail", None: "n/a"}[self.passed]
+
+    def line(self) -> str:
+        """e.g. `T3 track length 1,183.4 ft >= 1,000 ft: pass`."""
+        return f"{self.code} {self.name} {self.measured} {self.rule}: {self.verdict}"
+
+
+@dataclass(frozen=True)
+class VehicleExplanation:
+    """Everything the build decided about one vehicle."""
+
+    segment: str
+    vehicle_id: int
+    criteria: tuple[CriterionCheck, ...]
+    first_failed: str | None
+    lane_change: str | None
+    candidates: int
+    samples: int
+    rejected: dict[str, int]
+    samples_by_split: dict[str, int]
+
+    @property
+    def is_target(self) -> bool:
+        """Whether the vehicle passed all five criteria."""
+        return self.first_failed is None
+
+
+def _ft(value: float) -> str:
+    return f"{value:,.1f} ft"
+
+
+def _num(value: float) -> str:
+    return f"{value:,.10g}"
+
+
+def explain_vehicle(
+    build_dir: str | Path, vehicle_id: int, segment: str | None = None
+) -> VehicleExplanation:
+    """Each criterion of SPEC §2 measured for one vehicle, and its candidates' fate."""
+    with open_build(build_dir) as built:
+        params = built.params
+        rows = built.sql(
+            "select * from int_targets_selected where vehicle_id = $vehicle_id"
+            " and ($segment is null or segment = $segment) order by segment",
+            {"vehicle_id": vehicle_id, "segment": segment},
+        )
+        if rows.height == 0:
+            where = f" in segment {segment}" if segment else ""
+            raise NgsimError(f"vehicle {vehicle_id} is not in the build{where}")
+        if rows.height > 1:
+            segments = ", ".join(rows["segment"].to_list())
+            raise NgsimError(
+                f"vehicle id {vehicle_id} exists in several segments ({segments}); "
+                "choose one with --segment"
+            )
+        v = rows.row(0, named=True)
+        window = params.lateral_window_frames
+        has_lc = v["lc_frame"] is not None
+        criteria = (
+            CriterionCheck(
+                "T1",
+                "never on a ramp: highest lane id",
+                str(v["max_lane_id"]),
+                f"<= {params.max_lane_id}",
+                v["passes_t1"],
+            ),
+            CriterionCheck(
+                "T2",
+                "lane changes",
+                str(v["n_lane_changes"]),
+                f"== {params.required_lane_changes}",
+                v["passes_t2"],
+            ),
+            CriterionCheck(
+                "T3",
+                "track length",
+                _ft(v["track_length_ft"]),
+                f">= {_num(params.min_track_length_ft)} ft",
+                v["passes_t3"],
+            ),
+            CriterionCheck(
+                "T4",
+                "local_y at the lane change",
+                _ft(v["lc_local_y"]) if has_lc else "(no lane change)",
+                f"in [{_num(params.lc_local_y_min_ft)}, {_num(params.lc_local_y_max_ft)}] ft",
+                v["passes_t4"] if has_lc else None,
+            ),
+            CriterionCheck(
+                "T5",
+                f"lateral move over frames [lc - {window}, lc + {window})",
+                _ft(v["lateral_range_ft"]) if has_lc else "(no lane change)",
+                f"> {_num(params.min_lateral_move_ft)} ft",
+                v["passes_t5"] if has_lc else None,
+            ),
+        )
+        lane_change = None
+        if has_lc:
+            lane_change = (
+                f"frame {v['lc_frame']}: lane {v['lc_from_lane_id']} -> {v['lc_to_lane_id']}"
+                f" ({v['lc_direction']})"
+            )
+            if v["n_lane_changes"] > 1:
+                lane_change += f", the first of {v['n_lane_changes']}"
+        outcomes = built.sql(
+            "select coalesce(reject_reason, 'sample') as outcome, count(*) as n"
+            " from int_candidates_judged where segment = $segment and target_id = $vehicle_id"
+            " group by 1 order by 1",
+            {"segment": v["segment"], "vehicle_id": vehicle_id},
+        )
+        by_outcome = dict(zip(outcomes["outcome"].to_list(), outcomes["n"].to_list(), strict=True))
+        splits = built.sql(
+            "select split, count(*) as n from int_samples"
+            " where segment = $segment and target_id = $vehicle_id group by 1 order by 1",
+            {"segment": v["segment"], "vehicle_id": vehicle_id},
+        )
+    n_samples = by_outcome.pop("sample", 0)
+    return VehicleExplanation(
+        segment=v["segment"],
+        vehicle_id=vehicle_id,
+        criteria=criteria,
+        first_failed=v["first_failed_criterion"],
+        lane_change=lane_change,
+        candidates=n_samples + sum(by_outcome.values()),
+        samples=n_samples,
+        rejected=by_outcome,
+        samples_by_split=dict(zip(splits["split"].to_list(), splits["n"].to_list(), strict=True)),
+    )

@@ -1,0 +1,134 @@
+"""The build's manifest.json: parameters, inputs, funnel and counts, byte-reproducible."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import duckdb
+
+from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.shards import ShardFile, shard_schema
+
+SCHEMA_VERSION = 1
+MANIFEST_NAME = "manifest.json"
+FUNNEL_CRITERIA = ("T1", "T2", "T3", "T4", "T5")
+
+
+def _rows(con: duckdb.DuckDBPyConnection, query: str) -> list[tuple]:
+    return con.execute(query).fetchall()
+
+
+def funnel_from(con: duckdb.DuckDBPyConnection) -> dict[str, dict[str, int]]:
+    """segment -> vehicles, then the vehicles still selected after T1 .. T5."""
+    funnel = {}
+    for segment, vehicles, *after in _rows(
+        con,
+        "select segment, vehicles, t1_vehicles, t2_vehicles, t3_vehicles, t4_vehicles,"
+        " t5_vehicles from int_funnel order by segment",
+    ):
+        funnel[segment] = {"vehicles": int(vehicles)} | {
+            criterion: int(n) for criterion, n in zip(FUNNEL_CRITERIA, after, strict=True)
+        }
+    return funnel
+
+
+def counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
+    """Sample, split, rejection, slot and data-fault counts of a finished pipeline."""
+    ((n_samples, empty_slots, missing_ids),) = _rows(
+        con,
+        "select count(*), coalesce(sum(8 - n_neighbours), 0),"
+        " (select coalesce(sum(n_neighbours_missing_at_t), 0) from int_candidates_judged)"
+        " from int_samples",
+    )
+    by_split = dict(_rows(con, "select split, count(*) from int_samples group by 1 order by 1"))
+    rejected = dict(
+        _rows(
+            con,
+            "select reject_reason, count(*) from int_candidates_judged"
+            " where not is_sample group by 1 order by 1",
+        )
+    )
+    ((n_candidates,),) = _rows(con, "select count(*) from int_candidates")
+    ingest_columns = {row[0] for row in _rows(con, "describe ingest_report")}
+    faults = {}
+    for column in ("duplicate_rows_dropped", "conflicting_rows"):
+        if column in ingest_columns:
+            ((total,),) = _rows(
+                con,
+                f"select coalesce(sum(r.{column}), 0) from ingest_report r"
+                " semi join stg_segments s on r.segment = s.segment and s.is_built",
+            )
+            faults[column] = int(total)
+    return {
+        "samples": int(n_samples),
+        "samples_by_split": {k: int(v) for k, v in by_split.items()},
+        "candidates": int(n_candidates),
+        "candidates_rejected": {k: int(v) for k, v in rejected.items()},
+        "empty_slots": int(empty_slots),
+        "neighbour_ids_missing_at_t": int(missing_ids),
+        **faults,
+    }
+
+
+def split_from(con: duckdb.DuckDBPyConnection, params: BuildParams) -> dict[str, Any]:
+    """How the split was drawn, including whether validation fell back to the paper's share."""
+    ((n_val, n_test, fell_back),) = _rows(
+        con, "select n_val, n_test, is_val_fallback from int_split_sizes"
+    )
+    return {
+        "method": params.split,
+        "seed": params.seed,
+        "requested_val_size": params.val_size,
+        "requested_test_size": params.test_size,
+        "n_val": int(n_val),
+        "n_test": int(n_test),
+        "val_fell_back_to_paper_share": bool(fell_back),
+    }
+
+
+def build_manifest(
+    *,
+    con: duckdb.DuckDBPyConnection,
+    params: BuildParams,
+    inputs: Sequence[dict[str, Any]],
+    shards: Sequence[ShardFile],
+    package_version: str,
+) -> dict[str, Any]:
+    """Everything a reader of the shards needs to know about how they were made."""
+    segments = [
+        {"segment": s, "location": loc, "source_shape": shape, "is_built": bool(built)}
+        for s, loc, shape, built in _rows(
+            con,
+            "select segment, location, source_shape, is_built from stg_segments order by 1",
+        )
+    ]
+    schema = shard_schema(params)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "task": "stp",
+        "package": {"name": "ngsim-pipeline", "version": package_version},
+        "params": params.as_dict()
+        | {"history_points": params.history_points, "future_points": params.future_points},
+        "inputs": sorted(inputs, key=lambda item: item["name"]),
+        "segments": segments,
+        "funnel": funnel_from(con),
+        "counts": counts_from(con),
+        "split": split_from(con, params),
+        "shards": [{"name": f.name, "rows": f.rows, "sha256": f.sha256} for f in shards],
+        "columns": {field.name: str(field.type) for field in schema},
+    }
+
+
+def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
+    """Write manifest.json with sorted keys and a trailing newline."""
+    path = out_dir / MANIFEST_NAME
+    path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    return path
+
+
+def read_manifest(build_dir: Path) -> dict[str, Any]:
+    """Load a build's manifest.json."""
+    return json.loads((build_dir / MANIFEST_NAME).read_text(encoding="utf-8"))

@@ -1,0 +1,63 @@
+"""Runs `sql/` in order on a DuckDB connection, binding parameters by name."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import duckdb
+
+from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.sql_files import SqlRelation, pipeline_relations
+
+
+@dataclass(frozen=True)
+class RelationRun:
+    """What running one relation produced: its row count and the time it took."""
+
+    name: str
+    rows: int
+    seconds: float
+
+
+def bind_values(relation: SqlRelation, params: BuildParams) -> dict[str, object]:
+    """The parameter values a relation binds, taken from the one parameter set."""
+    values = params.as_dict()
+    missing = [name for name in relation.parameters if name not in values]
+    if missing:
+        raise NgsimError(f"{relation.path.name} uses unknown parameters: {', '.join(missing)}")
+    return {name: values[name] for name in relation.parameters}
+
+
+def run_relation(
+    con: duckdb.DuckDBPyConnection, relation: SqlRelation, params: BuildParams
+) -> RelationRun:
+    """Materialise one relation as a table (DuckDB cannot bind parameters in a view)."""
+    started = time.perf_counter()
+    try:
+        con.execute(
+            f"create or replace table {relation.name} as\n{relation.text}",
+            bind_values(relation, params),
+        )
+    except duckdb.Error as exc:
+        raise NgsimError(f"sql/{relation.layer}/{relation.path.name} failed: {exc}") from exc
+    ((rows,),) = con.execute(f"select count(*) from {relation.name}").fetchall()
+    return RelationRun(relation.name, int(rows), time.perf_counter() - started)
+
+
+def run_pipeline(
+    con: duckdb.DuckDBPyConnection,
+    params: BuildParams,
+    *,
+    on_relation: Callable[[SqlRelation, RelationRun], None] | None = None,
+) -> list[RelationRun]:
+    """Run every relation of `sql/` in order; stop at the first that fails."""
+    runs = []
+    for relation in pipeline_relations():
+        run = run_relation(con, relation, params)
+        runs.append(run)
+        if on_relation is not None:
+            on_relation(relation, run)
+    return runs

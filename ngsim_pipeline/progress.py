@@ -1,0 +1,30 @@
+"""Progress display for long library work, on stderr so stdout stays for results."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+progress_console = Console(stderr=True)
+
+
+def step_progress(enabled: bool = True) -> Progress:
+    """A rich Progress with counts, elapsed time and time left; silent when disabled."""
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        TextColumn("{task.fields[detail]}"),
+        console=progress_console,
+        disable=not enabled,
+        transient=False,
+    )

@@ -1,0 +1,65 @@
+"""Finds the pipeline's SQL files and tells what each one builds and binds."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+_PARAMETER = re.compile(r"\$([a-z_][a-z0-9_]*)")
+_LINE_COMMENT = re.compile(r"--[^\n]*")
+_PREFIX = re.compile(r"^\d+_")
+
+
+@dataclass(frozen=True)
+class SqlRelation:
+    """One file of `sql/`: the relation it creates, its layer and its SQL text."""
+
+    name: str
+    layer: str
+    path: Path
+    text: str
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The `$names` the SQL binds (comments ignored), in order of first use."""
+        code = _LINE_COMMENT.sub("", self.text)
+        return tuple(dict.fromkeys(_PARAMETER.findall(code)))
+
+    @property
+    def header(self) -> str:
+        """The leading comment block: what one row is, its key, its parameters."""
+        lines = []
+        for line in self.text.splitlines():
+            if not line.startswith("--"):
+                break
+            lines.append(line[2:].strip())
+        return "\n".join(lines)
+
+
+def sql_root() -> Path:
+    """The folder holding the pipeline SQL: packaged in the wheel, or the checkout's `sql/`."""
+    packaged = resources.files("ngsim_pipeline") / "sql"
+    if packaged.is_dir():
+        return Path(str(packaged))
+    checkout = Path(str(resources.files("ngsim_pipeline"))).parent / "sql"
+    if checkout.is_dir():
+        return checkout
+    raise FileNotFoundError("the pipeline's sql/ folder is missing from this installation")
+
+
+def pipeline_relations(root: Path | None = None) -> list[SqlRelation]:
+    """All relations of the pipeline, in the order they run (layer folder, then prefix)."""
+    root = root or sql_root()
+    relations = []
+    for path in sorted(root.glob("*/*.sql")):
+        relations.append(
+            SqlRelation(
+                name=_PREFIX.sub("", path.stem),
+                layer=_PREFIX.sub("", path.parent.name),
+                path=path,
+                text=path.read_text(encoding="utf-8"),
+            )
+        )
+    return relations

@@ -1,0 +1,55 @@
+-- int_tracks_ordered: the rows of the built segments, each with its predecessor in
+-- frame order and the contiguous run of frames it belongs to.
+-- one row per (segment, vehicle_id, frame_id).
+-- A run is a maximal stretch of consecutive frames of one vehicle: a vehicle "has
+-- every frame a .. b" exactly when one run covers [a, b] (SPEC §3 history rules).
+-- parameters: none
+with
+
+stg_tracks as (
+    select * from stg_tracks
+),
+
+stg_segments as (
+    select * from stg_segments
+),
+
+tracks_built as (
+    select stg_tracks.*
+    from stg_tracks
+    semi join stg_segments
+        on stg_tracks.segment = stg_segments.segment
+        and stg_segments.is_built
+),
+
+tracks_with_previous as (
+    select
+        tracks_built.*,
+        lag(tracks_built.frame_id) over by_frame as previous_frame_id,
+        lag(tracks_built.lane_id) over by_frame as previous_lane_id,
+        lag(tracks_built.local_x) over by_frame as previous_local_x,
+        lag(tracks_built.local_y) over by_frame as previous_local_y,
+        -- constant within a run of consecutive frames (gaps-and-islands)
+        tracks_built.frame_id - row_number() over by_frame as run_key
+    from tracks_built
+    window by_frame as (
+        partition by tracks_built.segment, tracks_built.vehicle_id
+        order by tracks_built.frame_id
+    )
+),
+
+tracks_with_runs as (
+    select
+        tracks_with_previous.* exclude (run_key),
+        min(tracks_with_previous.frame_id) over by_run as run_start_frame,
+        max(tracks_with_previous.frame_id) over by_run as run_end_frame
+    from tracks_with_previous
+    window by_run as (
+        partition by
+            tracks_with_previous.segment,
+            tracks_with_previous.vehicle_id,
+            tracks_with_previous.run_key
+    )
+)
+
+select * from tracks_with_runs

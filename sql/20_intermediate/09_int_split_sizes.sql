@@ -1,0 +1,35 @@
+-- int_split_sizes: how many samples go to validation and test (SPEC §3, Split).
+-- one row.
+-- $val_size / $test_size below 1 are fractions of the samples (rounded half away
+-- from zero), else counts. A validation count of half the samples or more falls back
+-- to the paper's share, $fallback_val_fraction (10,000 of 63,176).
+-- parameters: $val_size, $test_size, $fallback_val_fraction
+with
+
+int_candidates_judged as (
+    select * from int_candidates_judged
+),
+
+sample_count as (
+    select count(*) filter (where int_candidates_judged.is_sample) as n_samples
+    from int_candidates_judged
+),
+
+split_sizes as (
+    select
+        sample_count.n_samples,
+        $val_size >= 1 and $val_size >= sample_count.n_samples / 2 as is_val_fallback,
+        case
+            when $val_size < 1 then round($val_size * sample_count.n_samples)
+            when $val_size >= sample_count.n_samples / 2
+                then round($fallback_val_fraction * sample_count.n_samples)
+            else $val_size
+        end::bigint as n_val,
+        case
+            when $test_size < 1 then round($test_size * sample_count.n_samples)
+            else $test_size
+        end::bigint as n_test
+    from sample_count
+)
+
+select * from split_sizes
