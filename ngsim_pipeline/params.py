@@ -66,8 +66,10 @@ class BuildParams:
             raise NgsimError("history_frames must be a multiple of history_step_frames")
         if self.future_frames % self.future_step_frames:
             raise NgsimError("future_frames must be a multiple of future_step_frames")
-        if self.val_size < 0 or self.test_size < 0:
-            raise NgsimError("val_size and test_size must be >= 0")
+        for name in ("val_size", "test_size"):
+            size = getattr(self, name)
+            if size < 0 or (size >= 1 and size != int(size)):
+                raise NgsimError(f"{name} must be a fraction below 1 or a whole count, got {size}")
         if self.lc_local_y_min_ft > self.lc_local_y_max_ft:
             raise NgsimError("lc_local_y_min_ft must be <= lc_local_y_max_ft")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import duckdb
 import polars as pl
 
-from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import run_pipeline
 
 CANONICAL_TYPES = {
@@ -33,7 +33,7 @@ CANONICAL_TYPES = {
 
 
 def run_sql_pipeline(
-    tracks: pl.DataFrame, params: BuildParams = BuildParams(), source_shape: str = "txt"
+    tracks: pl.DataFrame, params: BuildParams = PAPER_PRESET, source_shape: str = "txt"
 ) -> duckdb.DuckDBPyConnection:
     """A connection holding every relation of sql/ computed from `tracks`."""
     con = duckdb.connect()

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pipeline_harness import run_sql_pipeline
-from stp_cases import CASES, Case
 
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import N_SLOTS
+from tests.pipeline_harness import run_sql_pipeline
+from tests.stp_cases import CASES, Case
 
 PARAMS = BuildParams()
 P = PARAMS.history_points
@@ -28,7 +28,9 @@ def _pairs(con, query: str) -> dict:
 
 def test_first_failed_criterion(built) -> None:
     case, con = built
-    got = _pairs(con, "select segment, vehicle_id, first_failed_criterion from int_targets_selected")
+    got = _pairs(
+        con, "select segment, vehicle_id, first_failed_criterion from int_targets_selected"
+    )
     expected = {case.pair(k): v for k, v in case.expected_first_failed.items()}
     assert {k: v[0] for k, v in got.items()} == expected
 
