@@ -91,17 +91,14 @@ def main(
             progress=not quiet,
         )
     manifest = result.manifest
-    table = Table(title="Target funnel (vehicles still selected after each criterion)")
-    for column in (
-        "segment",
-        "vehicles",
-        "T1 ramp",
-        "T2 one LC",
-        "T3 length",
-        "T4 LC area",
-        "T5 lateral",
-    ):
-        table.add_column(column, justify="left" if column == "segment" else "right")
+    table = Table(
+        title="Target funnel: vehicles still selected after each criterion",
+        caption="T1 never on a ramp, T2 one lane change, T3 track >= 1000 ft,"
+        " T4 lane change in [300, 1900] ft, T5 lateral move > 10 ft (paper preset)",
+    )
+    table.add_column("segment", no_wrap=True)
+    for column in ("vehicles", "T1", "T2", "T3", "T4", "T5"):
+        table.add_column(column, justify="right")
     for seg, counts in manifest["funnel"].items():
         table.add_row(seg, *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")))
     console.print(table)
@@ -110,7 +107,7 @@ def main(
     counts = manifest["counts"]
     by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
     console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
-    if manifest["split"]["val_fell_back_to_paper_share"]:
+    if counts["samples"] and manifest["split"]["val_fell_back_to_paper_share"]:
         console.print(
             f"[yellow]note:[/] --val-size {manifest['split']['requested_val_size']:g} is half the"
             f" samples or more; validation uses the paper's share: {manifest['split']['n_val']:,}"

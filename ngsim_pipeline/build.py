@@ -132,7 +132,7 @@ def build(
             input_files = load_input(
                 con, inputs, location=location, segment=segment, progress=progress
             )
-            relations = pipeline_relations()
+            relations = pipeline_relations(params.task)
             with step_progress(progress) as bar:
                 task = bar.add_task("build", total=len(relations) + 1, detail="")
 

@@ -41,7 +41,8 @@ class Build:
     def relations(self) -> list[str]:
         """Names of the queryable tables, in pipeline order (inputs first)."""
         present = {row[0] for row in self.con.execute("show tables").fetchall()}
-        ordered = ["tracks", "ingest_report"] + [r.name for r in pipeline_relations()]
+        pipeline = dict.fromkeys(r.name for r in pipeline_relations())
+        ordered = ["tracks", "ingest_report", *pipeline]
         return [name for name in ordered if name in present]
 
     def relation(self, name: str) -> pl.DataFrame:
@@ -55,8 +56,7 @@ class Build:
     def sql(self, query: str, parameters: dict[str, Any] | None = None) -> pl.DataFrame:
         """Run a read-only query (values bound as `$name` parameters) and return polars."""
         try:
-            result = self.con.execute(query, parameters or {})
-            return pl.from_arrow(result.to_arrow_table())
+            return self.con.sql(query, params=parameters or None).pl()
         except duckdb.Error as exc:
             raise NgsimError(f"query failed: {exc}") from exc
 

@@ -15,6 +15,9 @@ from typing import Any
 class BuildParams:
     """The selection and sample rules of SPEC §2-§3 (paper preset by default)."""
 
+    # ---------- which dataset: "stp" (SPEC §2-§3) or "mtp" (SPEC §4, docs/mtp.md)
+    task: str = "stp"
+
     # ---------- which recordings (SPEC §2, last paragraph)
     # Locations built from a combined CSV; per-segment files are built whatever their site.
     combined_locations: tuple[str, ...] = ("us-101",)
@@ -34,6 +37,11 @@ class BuildParams:
     future_frames: int = 50  # future t + 1 .. t + 50
     history_step_frames: int = 2  # 16 history points
     future_step_frames: int = 5  # 10 future points
+
+    # ---------- multi-trajectory samples (SPEC §4; the open choices in docs/mtp.md)
+    mtp_frame_step: int = 1  # ego frames t with t % step = 0 (1: every frame)
+    mtp_min_targets: int = 1  # a sample needs at least this many targets
+    mtp_max_surrounding: int = 24  # surrounding vehicles kept per sample (the rest counted)
 
     # ---------- split (SPEC §3, Split)
     split: str = "random"  # "random" (paper) or "vehicle"
@@ -60,6 +68,12 @@ class BuildParams:
     def __post_init__(self) -> None:
         from ngsim_pipeline.errors import NgsimError
 
+        if self.task not in ("stp", "mtp"):
+            raise NgsimError(f"task must be 'stp' or 'mtp', got {self.task!r}")
+        if self.mtp_frame_step < 1 or self.mtp_min_targets < 1 or self.mtp_max_surrounding < 0:
+            raise NgsimError(
+                "mtp_frame_step and mtp_min_targets must be >= 1, mtp_max_surrounding >= 0"
+            )
         if self.split not in ("random", "vehicle"):
             raise NgsimError(f"split must be 'random' or 'vehicle', got {self.split!r}")
         if self.history_frames % self.history_step_frames:
@@ -117,6 +131,8 @@ class BuildParams:
 
 
 PAPER_PRESET = BuildParams()
-PRESETS: dict[str, BuildParams] = {"paper": PAPER_PRESET}
+# The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
+PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
+PRESETS: dict[str, BuildParams] = {"paper": PAPER_PRESET, "paper-mtp": PAPER_MTP_PRESET}
 
-__all__ = ["BuildParams", "PAPER_PRESET", "PRESETS"]
+__all__ = ["BuildParams", "PAPER_MTP_PRESET", "PAPER_PRESET", "PRESETS"]

@@ -53,9 +53,9 @@ def run_pipeline(
     *,
     on_relation: Callable[[SqlRelation, RelationRun], None] | None = None,
 ) -> list[RelationRun]:
-    """Run every relation of `sql/` in order; stop at the first that fails."""
+    """Run the relations of `sql/` that the task needs, in order; stop at the first failure."""
     runs = []
-    for relation in pipeline_relations():
+    for relation in pipeline_relations(params.task):
         run = run_relation(con, relation, params)
         runs.append(run)
         if on_relation is not None:

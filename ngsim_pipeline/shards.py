@@ -85,7 +85,7 @@ def write_shards(
     schema = shard_schema(params)
     columns = ", ".join(schema.names)
     order = ", ".join(SHARD_SORT_KEY)
-    table = con.execute(f"select {columns} from {relation} order by {order}").to_arrow_table()
+    table = con.sql(f"select {columns} from {relation} order by {order}").to_arrow_table()
     # DuckDB hands back variable lists; the schema makes them fixed-size and non-null.
     table = table.cast(schema)
     files: list[ShardFile] = []

@@ -10,6 +10,8 @@ from pathlib import Path
 _PARAMETER = re.compile(r"\$([a-z_][a-z0-9_]*)")
 _LINE_COMMENT = re.compile(r"--[^\n]*")
 _PREFIX = re.compile(r"^\d+_")
+_TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
+TASKS = ("stp", "mtp")
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,24 @@ class SqlRelation:
         """The `$names` the SQL binds (comments ignored), in order of first use."""
         code = _LINE_COMMENT.sub("", self.text)
         return tuple(dict.fromkeys(_PARAMETER.findall(code)))
+
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        """The tasks whose builds run this file (a `-- task:` header line; default both)."""
+        found = _TASK_LINE.search(self.header_text)
+        if found is None:
+            return TASKS
+        return tuple(task.strip() for task in found.group(1).split(","))
+
+    @property
+    def header_text(self) -> str:
+        """The leading comment lines, verbatim."""
+        lines = []
+        for line in self.text.splitlines():
+            if not line.startswith("--"):
+                break
+            lines.append(line)
+        return "\n".join(lines)
 
     @property
     def header(self) -> str:
@@ -49,17 +69,17 @@ def sql_root() -> Path:
     raise FileNotFoundError("the pipeline's sql/ folder is missing from this installation")
 
 
-def pipeline_relations(root: Path | None = None) -> list[SqlRelation]:
-    """All relations of the pipeline, in the order they run (layer folder, then prefix)."""
+def pipeline_relations(task: str | None = None, root: Path | None = None) -> list[SqlRelation]:
+    """The relations a task's build runs, in order (layer folder, then prefix); all if None."""
     root = root or sql_root()
     relations = []
     for path in sorted(root.glob("*/*.sql")):
-        relations.append(
-            SqlRelation(
-                name=_PREFIX.sub("", path.stem),
-                layer=_PREFIX.sub("", path.parent.name),
-                path=path,
-                text=path.read_text(encoding="utf-8"),
-            )
+        relation = SqlRelation(
+            name=_PREFIX.sub("", path.stem),
+            layer=_PREFIX.sub("", path.parent.name),
+            path=path,
+            text=path.read_text(encoding="utf-8"),
         )
+        if task is None or task in relation.tasks:
+            relations.append(relation)
     return relations

@@ -72,7 +72,7 @@ def test_candidate_windows(built) -> None:
 def test_slots(built) -> None:
     case, con = built
     rows = con.execute(
-        "select segment, target_id, frame, list(vehicle_id order by slot) from int_slots"
+        "select segment, vehicle_id, frame, list(slot_vehicle_id order by slot) from int_slots"
         " group by 1, 2, 3"
     ).fetchall()
     got = {(s, t, f): tuple(ids) for s, t, f, ids in rows}

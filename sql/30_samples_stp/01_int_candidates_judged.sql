@@ -6,6 +6,7 @@
 -- reject_reason: target_missing_at_t, target_history, target_future,
 -- neighbour_missing_at_t (a slot id with no row at t: an NGSIM data fault),
 -- neighbour_history.
+-- task: stp
 -- parameters: $history_frames
 with
 
@@ -24,10 +25,10 @@ int_tracks_ordered as (
 neighbours_checked as (
     select
         int_slots.segment,
-        int_slots.target_id,
+        int_slots.vehicle_id as target_id,
         int_slots.frame,
         int_slots.slot,
-        int_slots.vehicle_id,
+        int_slots.slot_vehicle_id,
         int_tracks_ordered.frame_id is not null as has_row_at_t,
         coalesce(
             int_tracks_ordered.run_start_frame <= int_slots.frame - $history_frames, false
@@ -35,9 +36,9 @@ neighbours_checked as (
     from int_slots
     left join int_tracks_ordered
         on int_slots.segment = int_tracks_ordered.segment
-        and int_slots.vehicle_id = int_tracks_ordered.vehicle_id
+        and int_slots.slot_vehicle_id = int_tracks_ordered.vehicle_id
         and int_slots.frame = int_tracks_ordered.frame_id
-    where int_slots.slot > 0 and int_slots.vehicle_id <> 0
+    where int_slots.slot > 0 and int_slots.slot_vehicle_id <> 0
 ),
 
 neighbour_counts as (

@@ -7,13 +7,12 @@
 -- parameters: $val_size, $test_size, $fallback_val_fraction
 with
 
-int_candidates_judged as (
-    select * from int_candidates_judged
+int_sample_anchors as (
+    select * from int_sample_anchors
 ),
 
 sample_count as (
-    select count(*) filter (where int_candidates_judged.is_sample) as n_samples
-    from int_candidates_judged
+    select count(*) as n_samples from int_sample_anchors
 ),
 
 requested_sizes as (

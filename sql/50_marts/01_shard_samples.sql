@@ -7,6 +7,7 @@
 -- fut: [step, xy], the target at t + $future_step_frames, ..., t + $future_frames.
 -- Empty slots are zeros in hist, slot_lane and slot_size, false in hist_mask.
 -- The writer turns the lists into fixed-size lists of the widths these parameters give.
+-- task: stp
 -- parameters: $history_frames, $history_step_frames, $future_frames, $future_step_frames
 with
 
@@ -48,11 +49,11 @@ sample_slots as (
         sample_origins.origin_x,
         sample_origins.origin_y,
         int_slots.slot,
-        int_slots.vehicle_id
+        int_slots.slot_vehicle_id as vehicle_id
     from sample_origins
     inner join int_slots
         on sample_origins.segment = int_slots.segment
-        and sample_origins.target_id = int_slots.target_id
+        and sample_origins.target_id = int_slots.vehicle_id
         and sample_origins.frame = int_slots.frame
 ),
 
