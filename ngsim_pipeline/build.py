@@ -15,10 +15,9 @@ from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
-from ngsim_pipeline.pipeline import RelationRun, run_pipeline
+from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
 from ngsim_pipeline.shards import write_shards
-from ngsim_pipeline.sql_files import pipeline_relations
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
@@ -132,7 +131,7 @@ def build(
             input_files = load_input(
                 con, inputs, location=location, segment=segment, progress=progress
             )
-            relations = pipeline_relations(params.task)
+            relations = materialised_relations(params.task)
             with step_progress(progress) as bar:
                 task = bar.add_task("build", total=len(relations) + 1, detail="")
 
@@ -145,7 +144,11 @@ def build(
 
                 runs = run_pipeline(con, params, on_relation=advance)
                 bar.update(task, detail="writing shards")
-                shards = write_shards(con, staged, params)
+
+                def window_done(done: int, total: int) -> None:
+                    bar.update(task, detail=f"shards: window {done:,} of {total:,}")
+
+                shards = write_shards(con, staged, params, on_window=window_done)
                 manifest = build_manifest(
                     con=con,
                     params=params,

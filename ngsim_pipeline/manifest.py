@@ -35,23 +35,8 @@ def funnel_from(con: duckdb.DuckDBPyConnection) -> dict[str, dict[str, int]]:
     return funnel
 
 
-def counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
-    """Sample, split, rejection, slot and data-fault counts of a finished pipeline."""
-    ((n_samples, empty_slots, missing_ids),) = _rows(
-        con,
-        "select count(*), coalesce(sum(8 - n_neighbours), 0),"
-        " (select coalesce(sum(n_neighbours_missing_at_t), 0) from int_candidates_judged)"
-        " from int_samples",
-    )
-    by_split = dict(_rows(con, "select split, count(*) from int_samples group by 1 order by 1"))
-    rejected = dict(
-        _rows(
-            con,
-            "select reject_reason, count(*) from int_candidates_judged"
-            " where not is_sample group by 1 order by 1",
-        )
-    )
-    ((n_candidates,),) = _rows(con, "select count(*) from int_candidates")
+def _ingest_faults(con: duckdb.DuckDBPyConnection) -> dict[str, int]:
+    """Duplicates and conflicts that ingest dropped, over the built segments."""
     ingest_columns = {row[0] for row in _rows(con, "describe ingest_report")}
     faults = {}
     for column in ("duplicate_rows_dropped", "conflicting_rows"):
@@ -62,14 +47,63 @@ def counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
                 " semi join stg_segments s on r.segment = s.segment and s.is_built",
             )
             faults[column] = int(total)
+    return faults
+
+
+def _by_split(con: duckdb.DuckDBPyConnection) -> dict[str, int]:
+    rows = _rows(con, "select split, count(*) from int_sample_splits group by 1 order by 1")
+    return {split: int(n) for split, n in rows}
+
+
+def mtp_counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
+    """Sample, split, node and data-fault counts of a finished MTP pipeline."""
+    ((n_samples, targets, surrounding, dropped),) = _rows(
+        con,
+        "select count(*), coalesce(sum(n_targets), 0), coalesce(sum(n_surrounding), 0),"
+        " coalesce(sum(surrounding_dropped), 0) from int_mtp_samples",
+    )
+    ((n_egos,),) = _rows(con, "select count(*) from int_mtp_egos")
+    not_targets = _rows(
+        con,
+        "select not_target_reason, count(*) from int_mtp_targets"
+        " where not is_target group by 1 order by 1",
+    )
     return {
         "samples": int(n_samples),
-        "samples_by_split": {k: int(v) for k, v in by_split.items()},
+        "samples_by_split": _by_split(con),
+        "ego_frames": int(n_egos),
+        "targets": int(targets),
+        "surrounding": int(surrounding),
+        "surrounding_dropped": int(dropped),
+        "ego_slots_not_targets": {reason: int(n) for reason, n in not_targets},
+        **_ingest_faults(con),
+    }
+
+
+def counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
+    """Sample, split, rejection, slot and data-fault counts of a finished pipeline."""
+    ((n_samples, empty_slots, missing_ids),) = _rows(
+        con,
+        "select count(*), coalesce(sum(8 - n_neighbours), 0),"
+        " (select coalesce(sum(n_neighbours_missing_at_t), 0) from int_candidates_judged)"
+        " from int_samples",
+    )
+    rejected = dict(
+        _rows(
+            con,
+            "select reject_reason, count(*) from int_candidates_judged"
+            " where not is_sample group by 1 order by 1",
+        )
+    )
+    ((n_candidates,),) = _rows(con, "select count(*) from int_candidates")
+    return {
+        "samples": int(n_samples),
+        "samples_by_split": _by_split(con),
         "candidates": int(n_candidates),
         "candidates_rejected": {k: int(v) for k, v in rejected.items()},
         "empty_slots": int(empty_slots),
         "neighbour_ids_missing_at_t": int(missing_ids),
-        **faults,
+        **_ingest_faults(con),
     }
 
 
@@ -108,14 +142,14 @@ def build_manifest(
     schema = shard_schema(params)
     return {
         "schema_version": SCHEMA_VERSION,
-        "task": "stp",
+        "task": params.task,
         "package": {"name": "ngsim-pipeline", "version": package_version},
         "params": params.as_dict()
         | {"history_points": params.history_points, "future_points": params.future_points},
         "inputs": sorted(inputs, key=lambda item: item["name"]),
         "segments": segments,
         "funnel": funnel_from(con),
-        "counts": counts_from(con),
+        "counts": counts_from(con) if params.task == "stp" else mtp_counts_from(con),
         "split": split_from(con, params),
         "shards": [{"name": f.name, "rows": f.rows, "sha256": f.sha256} for f in shards],
         "columns": {field.name: str(field.type) for field in schema},

@@ -22,9 +22,11 @@ class RelationRun:
     seconds: float
 
 
-def bind_values(relation: SqlRelation, params: BuildParams) -> dict[str, object]:
-    """The parameter values a relation binds, taken from the one parameter set."""
-    values = params.as_dict()
+def bind_values(
+    relation: SqlRelation, params: BuildParams, window: dict[str, object] | None = None
+) -> dict[str, object]:
+    """The parameter values a relation binds: from the one parameter set, plus a window."""
+    values = params.as_dict() | (window or {})
     missing = [name for name in relation.parameters if name not in values]
     if missing:
         raise NgsimError(f"{relation.path.name} uses unknown parameters: {', '.join(missing)}")
@@ -47,6 +49,17 @@ def run_relation(
     return RelationRun(relation.name, int(rows), time.perf_counter() - started)
 
 
+def materialised_relations(task: str) -> list[SqlRelation]:
+    """The task's relations that become tables (streamed ones are run by the writer)."""
+    return [r for r in pipeline_relations(task) if not r.streamed_by]
+
+
+def streamed_relation(task: str) -> SqlRelation | None:
+    """The task's streamed shard relation, if it has one."""
+    streamed = [r for r in pipeline_relations(task) if r.streamed_by]
+    return streamed[0] if streamed else None
+
+
 def run_pipeline(
     con: duckdb.DuckDBPyConnection,
     params: BuildParams,
@@ -55,7 +68,7 @@ def run_pipeline(
 ) -> list[RelationRun]:
     """Run the relations of `sql/` that the task needs, in order; stop at the first failure."""
     runs = []
-    for relation in pipeline_relations(params.task):
+    for relation in materialised_relations(params.task):
         run = run_relation(con, relation, params)
         runs.append(run)
         if on_relation is not None:

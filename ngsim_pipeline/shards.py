@@ -1,8 +1,9 @@
-"""Writes the `shard_samples` relation as Parquet shards with fixed-size list columns."""
+"""Writes the shard relations as Parquet files with fixed-size list columns (SPEC §5)."""
 
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,9 +12,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.pipeline import bind_values, streamed_relation
 
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
-SHARD_SORT_KEY = ("segment", "target_id", "frame")
+N_TARGET_PLACES = 8  # MTP: the ego's slots 1-8 (docs/mtp.md)
+SORT_KEYS = {"stp": ("segment", "target_id", "frame"), "mtp": ("segment", "frame", "ego_id")}
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,7 @@ class ShardLayout:
     rows_per_file: int = 65_536
     rows_per_row_group: int = 8_192
     compression: str = "zstd"
+    frames_per_window: int = 300  # MTP: frames of one segment per streamed query
 
 
 @dataclass(frozen=True)
@@ -34,32 +38,71 @@ class ShardFile:
     sha256: str
 
 
-def shard_schema(params: BuildParams) -> pa.Schema:
-    """The Parquet schema of SPEC §5, with list widths taken from the parameters."""
-    hist_width = N_SLOTS * params.history_points * 2
-    fut_width = params.future_points * 2
+def _fixed(value_type: pa.DataType, width: int) -> pa.DataType:
+    return pa.list_(pa.field("item", value_type, nullable=False), width)
 
-    def fixed(value_type: pa.DataType, width: int) -> pa.DataType:
-        return pa.list_(pa.field("item", value_type, nullable=False), width)
 
+def _field(name: str, kind: pa.DataType) -> pa.Field:
+    return pa.field(name, kind, nullable=False)
+
+
+def stp_schema(params: BuildParams) -> pa.Schema:
+    """The STP shard schema of SPEC §5, list widths from the parameters."""
+    points, future = params.history_points, params.future_points
     return pa.schema(
         [
-            pa.field("segment", pa.string(), nullable=False),
-            pa.field("target_id", pa.int32(), nullable=False),
-            pa.field("frame", pa.int32(), nullable=False),
-            pa.field("lc_frame", pa.int32(), nullable=False),
-            pa.field("lc_direction", pa.string(), nullable=False),
-            pa.field("split", pa.string(), nullable=False),
-            pa.field("slot_ids", fixed(pa.int32(), N_SLOTS), nullable=False),
-            pa.field("hist", fixed(pa.float32(), hist_width), nullable=False),
-            pa.field("hist_mask", fixed(pa.bool_(), N_SLOTS), nullable=False),
-            pa.field("fut", fixed(pa.float32(), fut_width), nullable=False),
-            pa.field("origin", fixed(pa.float64(), 2), nullable=False),
-            pa.field("slot_lane", fixed(pa.int8(), N_SLOTS), nullable=False),
-            pa.field("slot_size", fixed(pa.float32(), N_SLOTS * 2), nullable=False),
-            pa.field("n_neighbours", pa.int8(), nullable=False),
+            _field("segment", pa.string()),
+            _field("target_id", pa.int32()),
+            _field("frame", pa.int32()),
+            _field("lc_frame", pa.int32()),
+            _field("lc_direction", pa.string()),
+            _field("split", pa.string()),
+            _field("slot_ids", _fixed(pa.int32(), N_SLOTS)),
+            _field("hist", _fixed(pa.float32(), N_SLOTS * points * 2)),
+            _field("hist_mask", _fixed(pa.bool_(), N_SLOTS)),
+            _field("fut", _fixed(pa.float32(), future * 2)),
+            _field("origin", _fixed(pa.float64(), 2)),
+            _field("slot_lane", _fixed(pa.int8(), N_SLOTS)),
+            _field("slot_size", _fixed(pa.float32(), N_SLOTS * 2)),
+            _field("n_neighbours", pa.int8()),
         ]
     )
+
+
+def mtp_nodes(params: BuildParams) -> int:
+    """Node places of an MTP sample: the ego, eight target places, the surrounding places."""
+    return 1 + N_TARGET_PLACES + params.mtp_max_surrounding
+
+
+def mtp_schema(params: BuildParams) -> pa.Schema:
+    """The MTP shard schema of docs/mtp.md, list widths from the parameters."""
+    nodes, points, future = mtp_nodes(params), params.history_points, params.future_points
+    return pa.schema(
+        [
+            _field("segment", pa.string()),
+            _field("ego_id", pa.int32()),
+            _field("frame", pa.int32()),
+            _field("split", pa.string()),
+            _field("node_ids", _fixed(pa.int32(), nodes)),
+            _field("node_role", _fixed(pa.int8(), nodes)),
+            _field("hist", _fixed(pa.float32(), nodes * points * 2)),
+            _field("hist_mask", _fixed(pa.bool_(), nodes)),
+            _field("fut", _fixed(pa.float32(), N_TARGET_PLACES * future * 2)),
+            _field("fut_mask", _fixed(pa.bool_(), N_TARGET_PLACES)),
+            _field("node_slots", _fixed(pa.int8(), (1 + N_TARGET_PLACES) * 8)),
+            _field("origin", _fixed(pa.float64(), 2)),
+            _field("node_lane", _fixed(pa.int8(), nodes)),
+            _field("node_size", _fixed(pa.float32(), nodes * 2)),
+            _field("n_targets", pa.int8()),
+            _field("n_surrounding", pa.int8()),
+            _field("surrounding_dropped", pa.int16()),
+        ]
+    )
+
+
+def shard_schema(params: BuildParams) -> pa.Schema:
+    """The shard schema of the task being built."""
+    return stp_schema(params) if params.task == "stp" else mtp_schema(params)
 
 
 def _file_sha256(path: Path) -> str:
@@ -70,34 +113,96 @@ def _file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+class _ShardSink:
+    """Cuts a stream of tables into row groups and files whose bounds depend on rows only."""
+
+    def __init__(self, out_dir: Path, schema: pa.Schema, layout: ShardLayout) -> None:
+        self.out_dir, self.schema, self.layout = out_dir, schema, layout
+        self.files: list[ShardFile] = []
+        self._pending: list[pa.Table] = []
+        self._pending_rows = 0
+        self._writer: pq.ParquetWriter | None = None
+        self._rows_in_file = 0
+
+    def add(self, table: pa.Table) -> None:
+        # DuckDB hands back variable lists; the schema makes them fixed-size and non-null.
+        self._pending.append(table.cast(self.schema))
+        self._pending_rows += table.num_rows
+        while self._pending_rows >= self.layout.rows_per_row_group:
+            self._flush(self.layout.rows_per_row_group)
+
+    def _flush(self, rows: int) -> None:
+        merged = pa.concat_tables(self._pending) if self._pending else self.schema.empty_table()
+        group, rest = merged.slice(0, rows), merged.slice(rows)
+        self._pending, self._pending_rows = [rest], rest.num_rows
+        if self._writer is None:
+            name = f"part-{len(self.files):05d}.parquet"
+            self._writer = pq.ParquetWriter(
+                self.out_dir / name, self.schema, compression=self.layout.compression
+            )
+            self.files.append(ShardFile(name, 0, ""))
+        self._writer.write_table(group, row_group_size=self.layout.rows_per_row_group)
+        self._rows_in_file += group.num_rows
+        if self._rows_in_file >= self.layout.rows_per_file:
+            self._close_file()
+
+    def _close_file(self) -> None:
+        assert self._writer is not None
+        self._writer.close()
+        self._writer = None
+        name = self.files[-1].name
+        self.files[-1] = ShardFile(name, self._rows_in_file, _file_sha256(self.out_dir / name))
+        self._rows_in_file = 0
+
+    def close(self) -> list[ShardFile]:
+        if self._pending_rows or not self.files:
+            self._flush(self._pending_rows)  # an empty build still gets one shard
+        if self._writer is not None:
+            self._close_file()
+        return self.files
+
+
+def _mtp_windows(con: duckdb.DuckDBPyConnection, frames: int) -> Iterator[tuple[str, int, int]]:
+    """(segment, frame_from, frame_to) windows covering every MTP sample, in shard order."""
+    bounds = con.execute(
+        "select segment, min(frame), max(frame) from int_mtp_samples group by 1 order by 1"
+    ).fetchall()
+    for segment, first, last in bounds:
+        for start in range(first, last + 1, frames):
+            yield segment, start, start + frames
+
+
 def write_shards(
     con: duckdb.DuckDBPyConnection,
     out_dir: Path,
     params: BuildParams,
     *,
-    relation: str = "shard_samples",
     layout: ShardLayout = ShardLayout(),
+    on_window: Callable[[int, int], None] | None = None,
 ) -> list[ShardFile]:
-    """Write `part-NNNNN.parquet` files from a relation, rows in shard order.
+    """Write `part-NNNNN.parquet` files of the task's samples, rows in shard order.
 
-    An empty relation still gives one (empty) shard, so a build always has a schema.
+    STP reads the materialised `shard_samples`; MTP runs the streamed relation window
+    by window (`on_window(done, total)` reports progress), so memory stays bounded.
     """
     schema = shard_schema(params)
+    sink = _ShardSink(out_dir, schema, layout)
     columns = ", ".join(schema.names)
-    order = ", ".join(SHARD_SORT_KEY)
-    table = con.sql(f"select {columns} from {relation} order by {order}").to_arrow_table()
-    # DuckDB hands back variable lists; the schema makes them fixed-size and non-null.
-    table = table.cast(schema)
-    files: list[ShardFile] = []
-    for start in range(0, max(table.num_rows, 1), layout.rows_per_file):
-        chunk = table.slice(start, layout.rows_per_file)
-        path = out_dir / f"part-{len(files):05d}.parquet"
-        pq.write_table(
-            chunk,
-            path,
-            row_group_size=layout.rows_per_row_group,
-            compression=layout.compression,
-            write_statistics=True,
+    if params.task == "stp":
+        order = ", ".join(SORT_KEYS["stp"])
+        sink.add(con.sql(f"select {columns} from shard_samples order by {order}").to_arrow_table())
+        return sink.close()
+    relation = streamed_relation(params.task)
+    assert relation is not None
+    windows = list(_mtp_windows(con, layout.frames_per_window))
+    for done, (segment, start, stop) in enumerate(windows, start=1):
+        values = bind_values(
+            relation,
+            params,
+            {"stream_segment": segment, "frame_from": start, "frame_to": stop},
         )
-        files.append(ShardFile(path.name, chunk.num_rows, _file_sha256(path)))
-    return files
+        table = con.sql(relation.text, params=values).to_arrow_table()
+        sink.add(table.select(schema.names))
+        if on_window is not None:
+            on_window(done, len(windows))
+    return sink.close()

@@ -11,6 +11,7 @@ _PARAMETER = re.compile(r"\$([a-z_][a-z0-9_]*)")
 _LINE_COMMENT = re.compile(r"--[^\n]*")
 _PREFIX = re.compile(r"^\d+_")
 _TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
+_STREAMED_LINE = re.compile(r"^-- streamed: ([a-z_, ]+)$", re.MULTILINE)
 TASKS = ("stp", "mtp")
 
 
@@ -36,6 +37,17 @@ class SqlRelation:
         if found is None:
             return TASKS
         return tuple(task.strip() for task in found.group(1).split(","))
+
+    @property
+    def streamed_by(self) -> tuple[str, ...]:
+        """Parameters a streamed relation takes per window (`-- streamed:`); () if materialised.
+
+        A streamed relation is never a table: the shard writer runs it window by window.
+        """
+        found = _STREAMED_LINE.search(self.header_text)
+        if found is None:
+            return ()
+        return tuple(name.strip() for name in found.group(1).split(","))
 
     @property
     def header_text(self) -> str:

@@ -1,0 +1,73 @@
+-- int_mtp_nodes: the nodes of every MTP sample (docs/mtp.md, Arrays).
+-- one row per (segment, ego_id, frame, node); only present nodes.
+-- node 0 the ego, 1-8 the targets at the ego's slot positions, 9 onwards the kept
+-- surrounding vehicles in order of first appearance.
+-- task: mtp
+-- parameters: none
+with
+
+int_sample_anchors as (
+    select * from int_sample_anchors
+),
+
+int_mtp_targets as (
+    select * from int_mtp_targets
+),
+
+int_mtp_surrounding as (
+    select * from int_mtp_surrounding
+),
+
+ego_nodes as (
+    select
+        int_sample_anchors.segment,
+        int_sample_anchors.anchor_id as ego_id,
+        int_sample_anchors.frame,
+        0 as node,
+        int_sample_anchors.anchor_id as vehicle_id,
+        'ego' as role
+    from int_sample_anchors
+),
+
+target_nodes as (
+    select
+        int_mtp_targets.segment,
+        int_mtp_targets.ego_id,
+        int_mtp_targets.frame,
+        int_mtp_targets.target_position as node,
+        int_mtp_targets.vehicle_id,
+        'target' as role
+    from int_mtp_targets
+    semi join int_sample_anchors
+        on int_mtp_targets.segment = int_sample_anchors.segment
+        and int_mtp_targets.ego_id = int_sample_anchors.anchor_id
+        and int_mtp_targets.frame = int_sample_anchors.frame
+    where int_mtp_targets.is_target
+),
+
+surrounding_nodes as (
+    select
+        int_mtp_surrounding.segment,
+        int_mtp_surrounding.ego_id,
+        int_mtp_surrounding.frame,
+        -- after the ego and the eight target positions
+        (8 + int_mtp_surrounding.surrounding_rank)::integer as node,
+        int_mtp_surrounding.vehicle_id,
+        'surrounding' as role
+    from int_mtp_surrounding
+    semi join int_sample_anchors
+        on int_mtp_surrounding.segment = int_sample_anchors.segment
+        and int_mtp_surrounding.ego_id = int_sample_anchors.anchor_id
+        and int_mtp_surrounding.frame = int_sample_anchors.frame
+    where int_mtp_surrounding.is_kept
+),
+
+nodes as (
+    select * from ego_nodes
+    union all
+    select * from target_nodes
+    union all
+    select * from surrounding_nodes
+)
+
+select * from nodes

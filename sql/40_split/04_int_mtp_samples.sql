@@ -1,0 +1,71 @@
+-- int_mtp_samples: the MTP samples (SPEC §4, docs/mtp.md) with their split and counts.
+-- one row per (segment, ego_id, frame).
+-- task: mtp
+-- parameters: none
+with
+
+int_sample_splits as (
+    select * from int_sample_splits
+),
+
+int_mtp_egos as (
+    select * from int_mtp_egos
+),
+
+int_mtp_nodes as (
+    select * from int_mtp_nodes
+),
+
+int_mtp_surrounding as (
+    select * from int_mtp_surrounding
+),
+
+node_counts as (
+    select
+        int_mtp_nodes.segment,
+        int_mtp_nodes.ego_id,
+        int_mtp_nodes.frame,
+        count(*) filter (where int_mtp_nodes.role = 'target') as n_targets,
+        count(*) filter (where int_mtp_nodes.role = 'surrounding') as n_surrounding
+    from int_mtp_nodes
+    group by all
+),
+
+dropped_counts as (
+    select
+        int_mtp_surrounding.segment,
+        int_mtp_surrounding.ego_id,
+        int_mtp_surrounding.frame,
+        count(*) as surrounding_dropped
+    from int_mtp_surrounding
+    where not int_mtp_surrounding.is_kept
+    group by all
+),
+
+samples as (
+    select
+        int_sample_splits.segment,
+        int_sample_splits.anchor_id as ego_id,
+        int_sample_splits.frame,
+        int_sample_splits.split,
+        int_mtp_egos.origin_x,
+        int_mtp_egos.origin_y,
+        node_counts.n_targets,
+        node_counts.n_surrounding,
+        coalesce(dropped_counts.surrounding_dropped, 0) as surrounding_dropped
+    from int_sample_splits
+    inner join int_mtp_egos
+        on int_sample_splits.segment = int_mtp_egos.segment
+        and int_sample_splits.anchor_id = int_mtp_egos.ego_id
+        and int_sample_splits.frame = int_mtp_egos.frame
+    inner join node_counts
+        on int_sample_splits.segment = node_counts.segment
+        and int_sample_splits.anchor_id = node_counts.ego_id
+        and int_sample_splits.frame = node_counts.frame
+    left join dropped_counts
+        on int_sample_splits.segment = dropped_counts.segment
+        and int_sample_splits.anchor_id = dropped_counts.ego_id
+        and int_sample_splits.frame = dropped_counts.frame
+)
+
+select * from samples
