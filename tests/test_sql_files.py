@@ -44,7 +44,8 @@ def test_header_names_the_relation_its_grain_and_parameters(relation) -> None:
 
 @pytest.mark.parametrize("relation", RELATIONS, ids=lambda r: r.path.stem)
 def test_parameters_are_fields_of_build_params(relation) -> None:
-    fields = {f.name for f in dataclasses.fields(BuildParams)}
+    # a streamed relation also takes the window it is run for
+    fields = {f.name for f in dataclasses.fields(BuildParams)} | set(relation.streamed_by)
     assert set(relation.parameters) <= fields
 
 
