@@ -35,7 +35,12 @@ def main(
         ),
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Build folder to write.")],
-    preset: Annotated[str, typer.Option(help="Parameter preset.")] = "paper",
+    task: Annotated[
+        str, typer.Option(help="stp: single-trajectory (SPEC §3); mtp: multi-trajectory (§4).")
+    ] = "stp",
+    preset: Annotated[
+        str | None, typer.Option(help="Parameter preset (default: paper, or paper-mtp for mtp).")
+    ] = None,
     split: Annotated[
         str | None, typer.Option(help="random (paper) or vehicle (no target in two splits).")
     ] = None,
@@ -69,6 +74,9 @@ def main(
         from ngsim_pipeline.errors import NgsimError
         from ngsim_pipeline.params import PRESETS
 
+        if task not in ("stp", "mtp"):
+            raise NgsimError(f"--task expects stp or mtp, got {task!r}")
+        preset = preset or ("paper" if task == "stp" else "paper-mtp")
         if preset not in PRESETS:
             raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
         overrides = _parse_overrides(set_ or [])
@@ -80,7 +88,7 @@ def main(
         ):
             if value is not None:
                 overrides[name] = str(value)
-        params = PRESETS[preset].with_overrides(overrides)
+        params = PRESETS[preset].with_overrides(overrides | {"task": task})
         result = build(
             inputs,
             out,
@@ -102,9 +110,16 @@ def main(
     for seg, counts in manifest["funnel"].items():
         table.add_row(seg, *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")))
     console.print(table)
-    for seg, counts in manifest["funnel"].items():
-        console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
+    if manifest["task"] == "stp":
+        for seg, counts in manifest["funnel"].items():
+            console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
     counts = manifest["counts"]
+    if manifest["task"] == "mtp":
+        console.print(
+            f"MTP: {counts['ego_frames']:,} ego frames, {counts['targets']:,} targets,"
+            f" {counts['surrounding']:,} surrounding vehicles"
+            f" ({counts['surrounding_dropped']:,} beyond the cap)"
+        )
     by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
     console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
     if counts["samples"] and manifest["split"]["val_fell_back_to_paper_share"]:

@@ -1,11 +1,67 @@
-"""`ngsim ingest` (placeholder until its issue lands)."""
+"""`ngsim ingest INPUT... --db FILE`: NGSIM files in any shape into a DuckDB database."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from cli._console import console, err_console, run
+from ngsim_pipeline.ingest import IngestResult, ingest
 
 app = typer.Typer()
 
 
+def _summary(result: IngestResult) -> list[str]:
+    """One line per segment: size, frame range, lanes and the faults dropped."""
+    report = result.report
+    width = max((len(seg) for seg in report["segment"]), default=0)
+    lines = []
+    for row in report.iter_rows(named=True):
+        lines.append(
+            f"{row['segment']:<{width}}  {row['source_shape']:<8} {row['rows']:>11,} rows"
+            f" {row['vehicles']:>7,} vehicles  frames {row['first_frame']}-{row['last_frame']}"
+            f"  lanes {','.join(str(lane) for lane in row['lanes'])}"
+            f"  duplicates {row['duplicate_rows_dropped']:,}"
+            f"  conflicts {row['conflicting_rows']:,} ({row['conflicting_keys']:,} keys)"
+        )
+    return lines
+
+
 @app.command("ingest")
-def main() -> None:
-    """Not built yet."""
-    raise typer.Exit(code=2)
+def main(
+    inputs: Annotated[
+        list[Path],
+        typer.Argument(
+            help="NGSIM files (.txt, .csv, combined CSV; plain, .gz or .zip) or folders.",
+            show_default=False,
+        ),
+    ],
+    db: Annotated[Path, typer.Option("--db", help="DuckDB database file to write.")],
+    location: Annotated[
+        str | None,
+        typer.Option(
+            help="Site of per-segment files (us-101, i-80, lankershim, peachtree) when their"
+            " name and folder do not tell it; for a combined CSV, the only site to keep."
+        ),
+    ] = None,
+    segment: Annotated[
+        str | None,
+        typer.Option(help="Segment name of a single per-segment file, e.g. us-101/0750am-0805am."),
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Show progress while reading.")] = True,
+) -> None:
+    """Read NGSIM trajectories into table `tracks` (and `ingest_report`) of a DuckDB file."""
+    result = run(ingest, inputs, db, location=location, segment=segment, progress=progress)
+    for name in result.skipped:
+        err_console.print(f"skipped {name}", highlight=False)
+    console.print("ingest report (table ingest_report):", highlight=False)
+    for line in _summary(result):
+        console.print("  " + line, highlight=False, soft_wrap=True)
+    total = int(result.report["rows"].sum())
+    console.print(
+        f"wrote {db}: {total:,} rows in {result.report.height} segment(s)"
+        f" from {len(result.files)} file(s)",
+        highlight=False,
+    )
