@@ -38,9 +38,12 @@ def run_relation(
 ) -> RelationRun:
     """Materialise one relation as a table (DuckDB cannot bind parameters in a view)."""
     started = time.perf_counter()
+    kind = "view" if relation.is_view else "table"
+    if relation.is_view and relation.parameters:
+        raise NgsimError(f"{relation.path.name}: a view cannot bind parameters")
     try:
         con.execute(
-            f"create or replace table {relation.name} as\n{relation.text}",
+            f"create or replace {kind} {relation.name} as\n{relation.text}",
             bind_values(relation, params),
         )
     except duckdb.Error as exc:

@@ -12,6 +12,7 @@ _LINE_COMMENT = re.compile(r"--[^\n]*")
 _PREFIX = re.compile(r"^\d+_")
 _TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
 _STREAMED_LINE = re.compile(r"^-- streamed: ([a-z_, ]+)$", re.MULTILINE)
+_VIEW_LINE = re.compile(r"^-- materialised as: view$", re.MULTILINE)
 TASKS = ("stp", "mtp")
 
 
@@ -37,6 +38,14 @@ class SqlRelation:
         if found is None:
             return TASKS
         return tuple(task.strip() for task in found.group(1).split(","))
+
+    @property
+    def is_view(self) -> bool:
+        """True for a relation kept as a view (`-- materialised as: view`): no copy of its rows.
+
+        Only a relation without parameters can be a view (DuckDB binds none in views).
+        """
+        return bool(_VIEW_LINE.search(self.header_text))
 
     @property
     def streamed_by(self) -> tuple[str, ...]:
