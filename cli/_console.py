@@ -9,6 +9,7 @@ from typing import TypeVar
 import typer
 from rich.console import Console
 
+from model.errors import ModelError
 from ngsim_pipeline.errors import NgsimError
 
 console = Console()
@@ -19,10 +20,10 @@ T = TypeVar("T")
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn an NgsimError into a one-line message on stderr and exit code 1."""
+    """Turn a library's user error into a one-line message on stderr and exit code 1."""
     try:
         yield
-    except NgsimError as exc:
+    except (NgsimError, ModelError) as exc:
         err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
         raise typer.Exit(code=1) from None
 
