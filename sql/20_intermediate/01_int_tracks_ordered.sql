@@ -15,7 +15,18 @@ stg_segments as (
 ),
 
 tracks_built as (
-    select stg_tracks.*
+    -- the columns the selection and the arrays read; the rest stay in stg_tracks
+    select
+        stg_tracks.segment,
+        stg_tracks.vehicle_id,
+        stg_tracks.frame_id,
+        stg_tracks.lane_id,
+        stg_tracks.local_x,
+        stg_tracks.local_y,
+        stg_tracks.preceding,
+        stg_tracks.following,
+        stg_tracks.v_length,
+        stg_tracks.v_width
     from stg_tracks
     semi join stg_segments
         on stg_tracks.segment = stg_segments.segment
