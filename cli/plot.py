@@ -1,11 +1,39 @@
-"""`ngsim plot` (placeholder until its issue lands)."""
+"""`ngsim plot`: box plots, scenes and training curves as PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from cli._console import console, err_console, run
 
 app = typer.Typer()
 
 
 @app.command("plot")
-def main() -> None:
-    """Not built yet."""
-    raise typer.Exit(code=2)
+def main(
+    runs: Annotated[list[Path], typer.Argument(help="Run folders written by `ngsim train`.")],
+    out: Annotated[Path, typer.Option("--out", help="Folder for the PNG files.")] = Path("plots"),
+    kind: Annotated[
+        list[str] | None, typer.Option(help="boxes, scenes or curves; repeat for several.")
+    ] = None,
+    data: Annotated[
+        Path | None, typer.Option(help="Build to draw from (default: the runs' own).")
+    ] = None,
+    split: Annotated[str | None, typer.Option(help="Split to draw from.")] = None,
+    scenes: Annotated[int, typer.Option(help="Panels in scenes.png.")] = 4,
+    device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
+) -> None:
+    """Fig. 2 (boxes.png), Fig. 3 (scenes.png) and the training curves (curves.png)."""
+    from model.errors import ModelError
+    from model.plots import KINDS, plot
+
+    try:
+        written = run(plot, runs, out, data, kind or list(KINDS), split, scenes, device=device)
+    except ModelError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        raise typer.Exit(code=1) from None
+    for path in written:
+        console.print(f"wrote {path}", highlight=False)

@@ -1,11 +1,49 @@
-"""`ngsim train` (placeholder until its issue lands)."""
+"""`ngsim train`: train R, G or GR on a build's shards."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from cli._console import console, err_console, run
 
 app = typer.Typer()
 
 
 @app.command("train")
-def main() -> None:
-    """Not built yet."""
-    raise typer.Exit(code=2)
+def main(
+    data: Annotated[Path, typer.Argument(help="A build folder written by `ngsim build`.")],
+    out: Annotated[Path, typer.Option("--out", help="Run folder; resumed when it has last.pt.")],
+    model: Annotated[
+        str, typer.Option(help="gr (two channels), g (interaction) or r (dynamics).")
+    ] = "gr",
+    epochs: Annotated[int, typer.Option(help="Total epochs (the paper's 50).")] = 50,
+    batch_size: Annotated[int, typer.Option(help="Samples per step (the released code: 16).")] = 32,
+    device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
+    seed: Annotated[int, typer.Option(help="Seeds weights and shuffling.")] = 0,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
+    threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
+) -> None:
+    """Train a network on the build's train split, validating on its val split, into RUN."""
+    from model.errors import ModelError
+    from model.train import train
+
+    try:
+        run(
+            train,
+            data,
+            out,
+            model=model.lower(),
+            epochs=epochs,
+            batch_size=batch_size,
+            device=device,
+            seed=seed,
+            lr=lr,
+            threads=threads,
+            console=console,
+        )
+    except ModelError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        raise typer.Exit(code=1) from None

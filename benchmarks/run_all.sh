@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Every benchmark, one after the other (about 20 minutes on 2 cores). Each prints its
+# ratios and peak memory; inputs are synthesised once into bench-out/ and reused.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+for bench in bench_synth.py bench_ingest.py bench_build.py bench_train.py bench_mtp_build.py; do
+    echo "== $bench"
+    python "benchmarks/$bench"
+done

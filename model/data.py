@@ -1,0 +1,343 @@
+r"""Loading ``ngsim build`` shards (SPEC §5) straight into tensors.
+
+Each fixed-size list column goes pyarrow -> numpy -> torch as one array: there is no
+Python object per sample. :class:`StarGraphShards` follows the shape of a PyG dataset
+(``raw_file_names``, ``processed_file_names``, ``process()``, ``pre_transform``) but keeps
+whole-split tensors; :class:`StarGraphLoader` cuts them into batches of star graphs
+(:func:`model.graph.collate_star_graphs`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from model.errors import ModelError
+from model.graph import StarBatch, collate_star_graphs
+from model.typing import StrPath
+
+#: NGSIM records at 10 Hz.
+FRAMES_PER_SECOND = 10.0
+
+# column -> (element type name as pyarrow prints it, width in units of the slot count or None)
+_REQUIRED = ("segment", "target_id", "frame", "split", "slot_ids", "hist", "hist_mask", "fut")
+_OPTIONAL = ("lc_frame", "lc_direction", "origin", "slot_lane", "slot_size")
+
+
+@dataclass(frozen=True)
+class ShardTensors:
+    r"""All samples of a build as tensors, in shard order.
+
+    Shapes (``N`` samples, ``S`` slots, ``T_h`` history and ``T_f`` future points):
+        - ``hist`` :math:`(N, S, T_h, 2)` float32, ft, relative to the target at ``t``
+        - ``hist_mask`` :math:`(N, S)` bool
+        - ``fut`` :math:`(N, T_f, 2)` float32, ft
+        - ``slot_ids``, ``slot_lane`` :math:`(N, S)`; ``slot_size`` :math:`(N, S, 2)`
+        - ``origin`` :math:`(N, 2)` float64; ``target_id``, ``frame``, ``lc_frame`` :math:`(N,)`
+        - ``segment`` :math:`(N,)` int64 codes into ``segment_names``
+        - ``split`` :math:`(N,)` int64 codes into ``split_names``
+    """
+
+    hist: Tensor
+    hist_mask: Tensor
+    fut: Tensor
+    slot_ids: Tensor
+    target_id: Tensor
+    frame: Tensor
+    segment: Tensor
+    segment_names: tuple[str, ...]
+    split: Tensor
+    split_names: tuple[str, ...]
+    history_step_s: float
+    future_step_s: float
+    lc_frame: Tensor | None = None
+    origin: Tensor | None = None
+    slot_lane: Tensor | None = None
+    slot_size: Tensor | None = None
+
+    @property
+    def num_samples(self) -> int:
+        """Number of samples ``N``."""
+        return int(self.hist.shape[0])
+
+    @property
+    def num_slots(self) -> int:
+        """Number of neighbour slots ``S``, the target included."""
+        return int(self.hist.shape[1])
+
+    @property
+    def history_points(self) -> int:
+        """Number of history points ``T_h``."""
+        return int(self.hist.shape[2])
+
+    @property
+    def future_points(self) -> int:
+        """Number of future points ``T_f``."""
+        return int(self.fut.shape[1])
+
+    def split_index(self, name: str) -> Tensor:
+        """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
+        if name not in self.split_names:
+            return torch.empty(0, dtype=torch.long)
+        code = self.split_names.index(name)
+        return torch.nonzero(self.split == code).flatten()
+
+    def select(self, index: Tensor) -> ShardTensors:
+        """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
+        changes: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, Tensor):
+                changes[f.name] = value[index]
+        return replace(self, **changes)
+
+
+def read_manifest(root: StrPath) -> dict[str, Any]:
+    """The parsed ``manifest.json`` of a build folder."""
+    path = Path(root) / "manifest.json"
+    if not Path(root).is_dir():
+        raise ModelError(f"{root}: not a build folder (no such directory)")
+    if not path.is_file():
+        raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    if manifest.get("schema_version") != 1:
+        raise ModelError(
+            f"{path}: schema_version is {manifest.get('schema_version')!r}, expected 1"
+        )
+    if manifest.get("task", "stp") != "stp":
+        raise ModelError(f"{path}: task is {manifest.get('task')!r}; the model reads 'stp' builds")
+    return manifest
+
+
+class StarGraphShards:
+    r"""The STP samples of one ``ngsim build`` folder, as whole tensors.
+
+    A sample is a star graph (SPEC §3, Graph): nodes are the non-empty slots, target first,
+    each with its :math:`(T_h, 2)` history; the label is the target's :math:`(T_f, 2)` future.
+
+    Args:
+        root (str or Path): The build folder (``manifest.json``, ``part-NNNNN.parquet``).
+        pre_transform (callable, optional): A function of :class:`ShardTensors` returning
+            :class:`ShardTensors`, applied once to the whole build after reading.
+            (default: :obj:`None`)
+    """
+
+    def __init__(
+        self,
+        root: StrPath,
+        pre_transform: Callable[[ShardTensors], ShardTensors] | None = None,
+    ) -> None:
+        self.root = Path(root)
+        self.pre_transform = pre_transform
+        self.manifest = read_manifest(self.root)
+        self.data = self.process()
+
+    @property
+    def raw_file_names(self) -> list[str]:
+        """The shard files, in order."""
+        names = sorted(p.name for p in self.root.glob("part-*.parquet"))
+        if not names:
+            raise ModelError(f"{self.root}: no part-NNNNN.parquet shards")
+        return names
+
+    @property
+    def processed_file_names(self) -> list[str]:
+        """Nothing is cached on disk: the shards are already tensor-ready (and stay read-only)."""
+        return []
+
+    def process(self) -> ShardTensors:
+        """Read every shard into one :class:`ShardTensors`."""
+        import numpy as np
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = []
+        for name in self.raw_file_names:
+            path = self.root / name
+            try:
+                table = pq.read_table(path)
+            except (OSError, pa.ArrowException) as exc:
+                raise ModelError(f"{path}: cannot read as Parquet ({exc})") from None
+            _check_columns(path, table.schema, pa)
+            tables.append(
+                table.select([c for c in (*_REQUIRED, *_OPTIONAL) if c in table.schema.names])
+            )
+        try:
+            table = pa.concat_tables(tables)
+        except pa.ArrowInvalid as exc:
+            raise ModelError(f"{self.root}: shards disagree on their schema ({exc})") from None
+
+        slots = table.schema.field("slot_ids").type.list_size
+        hist_width = table.schema.field("hist").type.list_size
+        fut_width = table.schema.field("fut").type.list_size
+        if hist_width % (2 * slots) or fut_width % 2:
+            raise ModelError(
+                f"{self.root / self.raw_file_names[0]}, column hist: {hist_width} values is not "
+                f"slots ({slots}) x points x 2"
+            )
+        params = self.manifest.get("params", {})
+        t_h, t_f = hist_width // (2 * slots), fut_width // 2
+        for key, width in (("history_points", t_h), ("future_points", t_f)):
+            if key in params and int(params[key]) != width:
+                raise ModelError(
+                    f"{self.root / 'manifest.json'}: params.{key} is {params[key]} but the "
+                    f"shards hold {width} points"
+                )
+
+        def values(name: str, dtype: Any) -> np.ndarray:
+            # one buffer per column; flatten() honours slice offsets; the copy makes it
+            # writable (arrow memory is read-only), once per column, not per sample
+            column = table.column(name).combine_chunks()
+            if pa.types.is_fixed_size_list(column.type):
+                column = column.flatten()
+            return np.array(column.to_numpy(zero_copy_only=False), dtype=dtype, copy=True)
+
+        def codes(name: str) -> tuple[Tensor, tuple[str, ...]]:
+            encoded = table.column(name).combine_chunks().dictionary_encode()
+            names = tuple(str(v) for v in encoded.dictionary.to_pylist())
+            return torch.from_numpy(encoded.indices.to_numpy().astype(np.int64)), names
+
+        n = table.num_rows
+        segment, segment_names = codes("segment")
+        split, split_names = codes("split")
+        unknown = set(split_names) - {"train", "val", "test"}
+        if unknown:
+            raise ModelError(
+                f"{self.root}, column split: values {sorted(unknown)} (expected train, val, test)"
+            )
+        optional: dict[str, Tensor] = {}
+        if "lc_frame" in table.schema.names:
+            optional["lc_frame"] = torch.from_numpy(values("lc_frame", np.int32))
+        if "origin" in table.schema.names:
+            optional["origin"] = torch.from_numpy(values("origin", np.float64).reshape(n, 2))
+        if "slot_lane" in table.schema.names:
+            optional["slot_lane"] = torch.from_numpy(values("slot_lane", np.int8).reshape(n, slots))
+        if "slot_size" in table.schema.names:
+            optional["slot_size"] = torch.from_numpy(
+                values("slot_size", np.float32).reshape(n, slots, 2)
+            )
+        hist_mask = torch.from_numpy(values("hist_mask", np.bool_).reshape(n, slots))
+        if n and not bool(hist_mask[:, 0].all()):
+            row = int(torch.nonzero(~hist_mask[:, 0])[0])
+            raise ModelError(f"{self.root}, column hist_mask: row {row} has no target (slot 0)")
+        data = ShardTensors(
+            hist=torch.from_numpy(values("hist", np.float32).reshape(n, slots, t_h, 2)),
+            hist_mask=hist_mask,
+            fut=torch.from_numpy(values("fut", np.float32).reshape(n, t_f, 2)),
+            slot_ids=torch.from_numpy(values("slot_ids", np.int32).reshape(n, slots)),
+            target_id=torch.from_numpy(values("target_id", np.int32)),
+            frame=torch.from_numpy(values("frame", np.int32)),
+            segment=segment,
+            segment_names=segment_names,
+            split=split,
+            split_names=split_names,
+            history_step_s=float(params.get("history_step_frames", 2)) / FRAMES_PER_SECOND,
+            future_step_s=float(params.get("future_step_frames", 5)) / FRAMES_PER_SECOND,
+            **optional,
+        )
+        if self.pre_transform is not None:
+            data = self.pre_transform(data)
+        return data
+
+    def __len__(self) -> int:
+        return self.data.num_samples
+
+    def __getitem__(self, idx: int) -> Any:
+        """Sample ``idx`` as one ``torch_geometric.data.Data`` (for inspection, not training)."""
+        from torch_geometric.data import Data
+
+        batch = collate_star_graphs(
+            self.data.hist[idx : idx + 1],
+            self.data.hist_mask[idx : idx + 1],
+            self.data.fut[idx : idx + 1],
+        )
+        # clone: a view would carry (and torch.save would write) the whole build's storage
+        return Data(x=batch.x, edge_index=batch.edge_index, y=batch.y[0].clone())
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}({len(self)})"
+
+
+def _check_columns(path: Path, schema: Any, pa: Any) -> None:
+    """Raise a ModelError naming the file and column when the SPEC §5 columns are not there."""
+    for name in _REQUIRED:
+        if name not in schema.names:
+            raise ModelError(f"{path}: column {name} is missing (SPEC §5)")
+    for name in ("slot_ids", "hist", "hist_mask", "fut", "origin", "slot_lane", "slot_size"):
+        if name in schema.names and not pa.types.is_fixed_size_list(schema.field(name).type):
+            raise ModelError(
+                f"{path}, column {name}: expected a fixed-size list, got {schema.field(name).type}"
+            )
+    slots = schema.field("slot_ids").type.list_size
+    widths = {"hist_mask": slots, "slot_lane": slots, "slot_size": 2 * slots, "origin": 2}
+    for name, width in widths.items():
+        if name in schema.names and schema.field(name).type.list_size != width:
+            raise ModelError(
+                f"{path}, column {name}: {schema.field(name).type.list_size} values per row, "
+                f"expected {width}"
+            )
+
+
+class StarGraphLoader:
+    r"""Batches of star graphs over some samples of a build, one vectorised gather each.
+
+    Args:
+        data (ShardTensors): The samples.
+        index (Tensor): Row numbers of ``data`` to draw from (e.g. ``data.split_index("train")``).
+        batch_size (int): Samples per batch.
+        shuffle (bool, optional): Draw a fresh permutation each pass. (default: :obj:`False`)
+        generator (torch.Generator, optional): The permutation's generator, for
+            reproducible shuffling. (default: :obj:`None`)
+        drop_last (bool, optional): Skip the last, smaller batch. (default: :obj:`False`)
+    """
+
+    def __init__(
+        self,
+        data: ShardTensors,
+        index: Tensor,
+        batch_size: int,
+        shuffle: bool = False,
+        generator: torch.Generator | None = None,
+        drop_last: bool = False,
+    ) -> None:
+        if batch_size < 1:
+            raise ModelError(f"batch size must be at least 1, got {batch_size}")
+        self.data = data
+        self.index = index.to(torch.long)
+        self.batch_size = batch_size
+        self.shuffle = shuffle
+        self.generator = generator
+        self.drop_last = drop_last
+
+    @property
+    def num_samples(self) -> int:
+        """Samples per pass."""
+        if self.drop_last:
+            return len(self) * self.batch_size
+        return int(self.index.numel())
+
+    def __len__(self) -> int:
+        n = int(self.index.numel())
+        return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
+
+    def __iter__(self) -> Iterator[StarBatch]:
+        order = self.index
+        if self.shuffle:
+            order = order[torch.randperm(order.numel(), generator=self.generator)]
+        for b in range(len(self)):
+            rows = order[b * self.batch_size : (b + 1) * self.batch_size]
+            yield collate_star_graphs(
+                self.data.hist[rows], self.data.hist_mask[rows], self.data.fut[rows], rows
+            )
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}({self.index.numel()}, batch_size={self.batch_size})"
