@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, err_console, run
+from cli._console import console, user_errors
 
 app = typer.Typer()
 
@@ -26,14 +26,10 @@ def main(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
     """RMSE in metres at 1-5 s for each run (best epoch), side by side, with the baseline."""
-    from model.errors import ModelError
     from model.evaluate import evaluate
 
-    try:
-        result = run(evaluate, runs, data, split, device=device)
-    except ModelError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        raise typer.Exit(code=1) from None
+    with user_errors():
+        result = evaluate(runs, data, split, device=device)
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2, sort_keys=True))
     else:

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, err_console, run
+from cli._console import console, user_errors
 
 app = typer.Typer()
 
@@ -27,13 +27,9 @@ def main(
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
 ) -> None:
     """Fig. 2 (boxes.png), Fig. 3 (scenes.png) and the training curves (curves.png)."""
-    from model.errors import ModelError
     from model.plots import KINDS, plot
 
-    try:
-        written = run(plot, runs, out, data, kind or list(KINDS), split, scenes, device=device)
-    except ModelError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        raise typer.Exit(code=1) from None
+    with user_errors():
+        written = plot(runs, out, data, kind or list(KINDS), split, scenes, device=device)
     for path in written:
         console.print(f"wrote {path}", highlight=False)

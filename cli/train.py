@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, err_console, run
+from cli._console import console, user_errors
 
 app = typer.Typer()
 
@@ -27,12 +27,10 @@ def main(
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
 ) -> None:
     """Train a network on the build's train split, validating on its val split, into RUN."""
-    from model.errors import ModelError
     from model.train import train
 
-    try:
-        run(
-            train,
+    with user_errors():
+        train(
             data,
             out,
             model=model.lower(),
@@ -44,6 +42,3 @@ def main(
             threads=threads,
             console=console,
         )
-    except ModelError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        raise typer.Exit(code=1) from None
