@@ -278,6 +278,9 @@ def test_folder_gets_ngsim_file_names(tmp_path):
     assert s.path.name == "trajectories-0400-0415.csv"
     s = synthesize(tmp_path, minutes=0.2, seed=1, fmt="combined", recordings=2)
     assert s.path.name == "ngsim-combined-synthetic.csv" and len(s.recordings) == 2
+    # a new name without an extension (`--out raw/`) is a folder to create
+    s = synthesize(tmp_path / "raw", minutes=0.2, seed=1)
+    assert s.path == tmp_path / "raw" / "trajectories-0750am-0805am.txt"
 
 
 def test_cli_synth(tmp_path):

@@ -107,6 +107,8 @@ def synthesize(
     if recordings > 1 and fmt != "combined":
         raise NgsimError("several recordings go into one file only with --format combined")
     out = Path(out)
+    if not out.is_dir() and not out.suffix and out.parent.exists():
+        out.mkdir()  # `--out raw/` (a name without extension) means a folder
     if out.is_dir():
         out = out / default_file_name(location, 0, fmt)
     elif not out.parent.exists():
