@@ -232,3 +232,17 @@ def test_sigkill_leaves_the_old_build_or_the_new_one(tmp_path) -> None:
         for shard in manifest["shards"]:
             assert pl.read_parquet(out / shard["name"]).height == shard["rows"]
         assert sorted(p.name for p in out.glob("part-*")) == [s["name"] for s in manifest["shards"]]
+
+
+def test_build_from_an_ingested_database(input_csv, tmp_path) -> None:
+    db = tmp_path / "tracks.duckdb"
+    ingested = runner.invoke(app, ["ingest", str(input_csv), "--db", str(db)])
+    assert ingested.exit_code == 0, ingested.output
+    from_db, from_csv = tmp_path / "from-db", tmp_path / "from-csv"
+    assert build_cli(str(db), "--out", str(from_db)).exit_code == 0
+    assert build_cli(str(input_csv), "--out", str(from_csv)).exit_code == 0
+    assert (from_db / "part-00000.parquet").read_bytes() == (
+        from_csv / "part-00000.parquet"
+    ).read_bytes()
+    manifest = json.loads((from_db / "manifest.json").read_text())
+    assert manifest["inputs"] == json.loads((from_csv / "manifest.json").read_text())["inputs"]
