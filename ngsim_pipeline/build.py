@@ -56,7 +56,7 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
                 f" (missing tables: {', '.join(sorted(missing))})"
             )
         for table in ("tracks", "ingest_report"):
-            data = source.execute(f"select * from {table}").to_arrow_table()
+            data = source.sql(f"select * from {table}").to_arrow_table()
             con.register("ingested_table", data)
             con.execute(f"create table {table} as select * from ingested_table")
             con.unregister("ingested_table")
