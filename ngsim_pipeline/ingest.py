@@ -23,9 +23,10 @@ import duckdb
 import polars as pl
 from rich.progress import Progress
 
+from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError, NgsimError
 from ngsim_pipeline.sources.archives import Candidate, expand
-from ngsim_pipeline.sources.detect import COLUMNS, NotNgsim, Shape, detect
+from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
 from ngsim_pipeline.sources.readers import RAW, create_staging, insert
 from ngsim_pipeline.sources.segments import (
     Recording,

@@ -8,39 +8,9 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError
 
-# Canonical columns of SPEC §1 in NGSIM's column order (the text file's 18 columns).
-COLUMNS = (
-    "vehicle_id",
-    "frame_id",
-    "total_frames",
-    "global_time",
-    "local_x",
-    "local_y",
-    "global_x",
-    "global_y",
-    "v_length",
-    "v_width",
-    "v_class",
-    "v_vel",
-    "v_acc",
-    "lane_id",
-    "preceding",
-    "following",
-    "space_headway",
-    "time_headway",
-)
-INTEGER_COLUMNS = {
-    "vehicle_id": "INTEGER",
-    "frame_id": "INTEGER",
-    "total_frames": "INTEGER",
-    "global_time": "BIGINT",
-    "v_class": "INTEGER",
-    "lane_id": "INTEGER",
-    "preceding": "INTEGER",
-    "following": "INTEGER",
-}
 # Ids and counts: a negative value is a data error, not a value.
 NON_NEGATIVE = ("vehicle_id", "frame_id", "total_frames", "lane_id", "preceding", "following")
 

@@ -16,14 +16,9 @@ from pathlib import Path
 
 import duckdb
 
+from ngsim_pipeline.columns import COLUMNS, INTEGER_COLUMNS
 from ngsim_pipeline.errors import InputError
-from ngsim_pipeline.sources.detect import (
-    COLUMNS,
-    INTEGER_COLUMNS,
-    NON_NEGATIVE,
-    TEXT_FIELDS,
-    Shape,
-)
+from ngsim_pipeline.sources.detect import NON_NEGATIVE, TEXT_FIELDS, Shape
 from ngsim_pipeline.sources.segments import LOCATIONS
 
 RAW = "_ingest_rows"

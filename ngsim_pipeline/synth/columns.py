@@ -10,27 +10,6 @@ import numpy as np
 from ngsim_pipeline.synth.geometry import Site
 from ngsim_pipeline.synth.traffic import Trace
 
-# The 18 raw columns, in file order, under the canonical snake_case names of SPEC §1.
-COLUMNS: tuple[str, ...] = (
-    "vehicle_id",
-    "frame_id",
-    "total_frames",
-    "global_time",
-    "local_x",
-    "local_y",
-    "global_x",
-    "global_y",
-    "v_length",
-    "v_width",
-    "v_class",
-    "v_vel",
-    "v_acc",
-    "lane_id",
-    "preceding",
-    "following",
-    "space_headway",
-    "time_headway",
-)
 STOPPED_TIME_HEADWAY = 9999.99  # NGSIM's Time_Headway when the subject is not moving
 MAX_ABS_ACC = 11.2  # ft/s², NGSIM's v_Acc appears bounded near this
 

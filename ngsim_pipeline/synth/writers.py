@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import NgsimError
-from ngsim_pipeline.synth.columns import COLUMNS, Recording
+from ngsim_pipeline.synth.columns import Recording
 
 # Decimals NGSIM prints: positions 3, vehicle size 1, speed/accel/headways 2; the rest integers.
 DECIMALS: dict[str, int] = {
