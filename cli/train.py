@@ -25,8 +25,15 @@ def main(
     seed: Annotated[int, typer.Option(help="Seeds weights and shuffling.")] = 0,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
+    task: Annotated[
+        str | None, typer.Option(help="stp or mtp; checked against the build (default: its own).")
+    ] = None,
 ) -> None:
-    """Train a network on the build's train split, validating on its val split, into RUN."""
+    """Train on the build's train split, validating on its val split, into RUN.
+
+    The build's manifest says its task: an MTP build (`ngsim build --task mtp`) trains the
+    GR network that predicts every target of a sample at once (the paper's Table II).
+    """
     from model.train import train
 
     with user_errors():
@@ -41,4 +48,5 @@ def main(
             lr=lr,
             threads=threads,
             console=console,
+            task=task,
         )

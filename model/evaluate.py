@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from model.data import ShardTensors, StarGraphLoader, StarGraphShards
 from model.errors import ModelError
 from model.metrics import FT_TO_M, HORIZONS_S, RmseAccumulator, horizon_steps, weighted_mse
 from model.networks import GNNRNN
+from model.runs import cpu_threads
 from model.typing import StrPath
 
 #: How the table and the plots name each network.
@@ -61,22 +61,6 @@ def predict(net: torch.nn.Module, loader: StarGraphLoader, device: torch.device)
         empty = torch.empty(0, 0, 2)
         return Predictions(empty, empty, torch.empty(0, dtype=torch.long))
     return Predictions(torch.cat(preds), torch.cat(futs), torch.cat(rows))
-
-
-@contextmanager
-def cpu_threads(threads: int) -> Iterator[None]:
-    """``torch.set_num_threads(threads)`` inside the block (0: leave it), restored after.
-
-    The layers are small, so more threads gain little, and on a busy machine they
-    spin-wait: one thread was 10x faster than two on a shared 2-core box.
-    """
-    before = torch.get_num_threads()
-    if threads > 0:
-        torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def resolve_device(device: str) -> torch.device:
@@ -193,6 +177,19 @@ def choose_split(data: ShardTensors, split: str | None) -> str:
     return split
 
 
+def is_mtp_task(runs: Sequence[StrPath], data_dir: StrPath | None) -> bool:
+    """Whether a request is about MTP: the build says so, or else the first run does."""
+    from model.mtp.data import is_mtp_build
+
+    if data_dir is not None:
+        return is_mtp_build(data_dir)
+    for run in runs:
+        config = Path(run) / "config.json"
+        if config.is_file():
+            return json.loads(config.read_text(encoding="utf-8")).get("task") == "mtp"
+    return False
+
+
 def evaluate(
     runs: list[StrPath],
     data_dir: StrPath | None = None,
@@ -212,7 +209,13 @@ def evaluate(
         device: ``cpu`` or ``cuda``.
         baseline: Add the constant-velocity row.
         threads: CPU threads for torch (0: torch's default).
+
+    MTP runs and builds get the paper's Table II from :func:`model.mtp.evaluate.evaluate_mtp`.
     """
+    if is_mtp_task(runs, data_dir):
+        from model.mtp.evaluate import evaluate_mtp
+
+        return evaluate_mtp(list(runs), data_dir, split, device=device)
     dev = resolve_device(device)
     loaded = [(Path(r), *load_run(r, dev)) for r in runs]
     if data_dir is None:

@@ -12,7 +12,7 @@ from torch import Tensor
 
 from model.data import ShardTensors, StarGraphShards
 from model.errors import ModelError
-from model.evaluate import Evaluation, evaluate
+from model.evaluate import Evaluation, evaluate, is_mtp_task
 from model.typing import StrPath
 
 #: One colour per model, as in the paper's Fig. 2 (R red, G green, GR blue) plus the baseline.
@@ -394,6 +394,10 @@ def plot(
         num_scenes: Panels in ``scenes.png``.
         device: ``cpu`` or ``cuda``.
     """
+    if is_mtp_task(runs, data_dir):
+        from model.mtp.plots import plot_mtp
+
+        return plot_mtp(runs, out_dir, data_dir, num_scenes=num_scenes, device=device, split=split)
     unknown = [k for k in kinds if k not in KINDS]
     if unknown:
         raise ModelError(f"unknown plot {unknown[0]!r}; expected one of {', '.join(KINDS)}")

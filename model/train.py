@@ -8,13 +8,9 @@ Calling :func:`train` again with the same folder resumes after the last finished
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
-import os
 import time
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -23,24 +19,24 @@ import torch
 
 from model.data import StarGraphLoader, StarGraphShards
 from model.errors import ModelError
-from model.evaluate import cpu_threads, predict, resolve_device
+from model.evaluate import predict, resolve_device
 from model.metrics import HORIZONS_S, horizon_steps, weighted_mse
 from model.networks import CHANNELS, GNNRNN
+from model.runs import (
+    RUN_FILES,
+    cpu_threads,
+    deterministic,
+    epoch_generator,
+    format_duration,
+    metrics_csv,
+    progress_bar,
+    save_atomic,
+    write_text_atomic,
+)
 from model.typing import Channels, StrPath
 
-#: What a run folder holds; one stopped before its first last.pt is started afresh.
-_RUN_FILES = ("config.json", "metrics.csv", "best.pt", "last.pt")
 #: The options that must match for a run folder to be resumed.
 _RESUME_KEYS = ("model", "data", "data_manifest_sha256", "batch_size", "lr", "seed", "grad_clip")
-_METRIC_FIELDS = (
-    "epoch",
-    "train_loss",
-    "val_loss",
-    *(f"val_rmse_{h}s" for h in HORIZONS_S),
-    "samples_per_s",
-    "data_share",
-    "epoch_s",
-)
 
 
 @dataclass(frozen=True)
@@ -74,52 +70,6 @@ class TrainResult:
     history: list[dict[str, float]]
 
 
-def _epoch_generator(seed: int, epoch: int) -> torch.Generator:
-    # one generator per epoch, so a resumed run draws the same permutations
-    return torch.Generator().manual_seed(seed * 1_000_003 + epoch)
-
-
-def _save_atomic(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def _write_text_atomic(text: str, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _metrics_csv(history: list[dict[str, float]]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=_METRIC_FIELDS, lineterminator="\n")
-    writer.writeheader()
-    for row in history:
-        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
-
-
-@contextmanager
-def _deterministic(device: torch.device):
-    """Deterministic kernels for the run, the caller's setting restored after."""
-    before = torch.are_deterministic_algorithms_enabled()
-    warn_before = torch.is_deterministic_algorithms_warn_only_enabled()
-    # CUDA scatter kernels (GATConv's aggregation) have no deterministic variant: warn there.
-    torch.use_deterministic_algorithms(True, warn_only=device.type != "cpu")
-    try:
-        yield
-    finally:
-        torch.use_deterministic_algorithms(before, warn_only=warn_before)
-
-
-def _format_duration(seconds: float) -> str:
-    seconds = int(round(seconds))
-    h, rest = divmod(seconds, 3600)
-    m, s = divmod(rest, 60)
-    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s" if m else f"{s}s"
-
-
 def train(
     data_dir: StrPath,
     out: StrPath,
@@ -132,6 +82,7 @@ def train(
     grad_clip: float = 10.0,
     threads: int = 1,
     console: Any = None,
+    task: str | None = None,
 ) -> TrainResult:
     """Train ``model`` on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
@@ -149,7 +100,31 @@ def train(
             threads gain little, and on a busy machine they spin-wait: 1 was 10x faster
             than 2 on a shared 2-core box.
         console: A ``rich`` console for progress, or :obj:`None` for silence.
+        task: ``stp`` or ``mtp`` to insist on the build's task; by default the build's own.
+
+    An MTP build (``ngsim build --task mtp``) is trained by :func:`model.mtp.train.train_mtp`.
     """
+    from model.mtp.data import is_mtp_build
+
+    build_task = "mtp" if is_mtp_build(data_dir) else "stp"
+    if task is not None and task != build_task:
+        raise ModelError(f"--task {task}: {data_dir} is a {build_task} build")
+    if build_task == "mtp":
+        from model.mtp.train import train_mtp
+
+        return train_mtp(
+            data_dir,
+            out,
+            epochs=epochs,
+            batch_size=batch_size,
+            device=device,
+            seed=seed,
+            lr=lr,
+            threads=threads,
+            console=console,
+            model=model,
+            grad_clip=grad_clip,
+        )
     if model not in CHANNELS:
         raise ModelError(f"--model {model!r}: expected one of {', '.join(CHANNELS)}")
     if epochs < 1:
@@ -212,11 +187,11 @@ def train(
         history = state["history"]
         best_rmse, best_epoch, start = state["best_val_rmse_m"], state["best_epoch"], state["epoch"]
     elif run.exists() and any(
-        p.name not in _RUN_FILES and not p.name.endswith(".tmp") for p in run.iterdir()
+        p.name not in RUN_FILES and not p.name.endswith(".tmp") for p in run.iterdir()
     ):
         raise ModelError(f"{run}: exists and is not a run folder to resume (no last.pt)")
     run.mkdir(parents=True, exist_ok=True)
-    _write_text_atomic(
+    write_text_atomic(
         json.dumps(asdict(config), indent=2, sort_keys=True) + "\n", run / "config.json"
     )
 
@@ -237,14 +212,14 @@ def train(
     train_loader = StarGraphLoader(data, train_index, batch_size, shuffle=True)
     val_loader = StarGraphLoader(data, val_index, max(batch_size, 512))
     run_started = time.perf_counter()
-    with _deterministic(dev), cpu_threads(threads):
+    with deterministic(dev), cpu_threads(threads):
         try:
             for epoch in range(start + 1, epochs + 1):
-                train_loader.generator = _epoch_generator(seed, epoch)
+                train_loader.generator = epoch_generator(seed, epoch)
                 net.train()
                 loss_sum, seen, data_s = 0.0, 0, 0.0
                 t0 = time.perf_counter()
-                progress = _progress(console, f"epoch {epoch}/{epochs}", len(train_loader))
+                progress = progress_bar(console, f"epoch {epoch}/{epochs}", len(train_loader))
                 with progress:
                     task = progress.add_task(
                         "", total=len(train_loader), loss=float("nan"), rate=0.0
@@ -285,12 +260,12 @@ def train(
                 improved = row[f"val_rmse_{HORIZONS_S[-1]}s"] < best_rmse
                 if improved:
                     best_rmse, best_epoch = row[f"val_rmse_{HORIZONS_S[-1]}s"], epoch
-                    _save_atomic(
+                    save_atomic(
                         {"model": net.state_dict(), "epoch": epoch, "config": asdict(config)},
                         best_path,
                     )
                 # last.pt first: metrics.csv is rewritten from its history, so they never disagree
-                _save_atomic(
+                save_atomic(
                     {
                         "model": net.state_dict(),
                         "optimizer": optimizer.state_dict(),
@@ -303,15 +278,15 @@ def train(
                     },
                     last_path,
                 )
-                _write_text_atomic(_metrics_csv(history), run / "metrics.csv")
+                write_text_atomic(metrics_csv(history), run / "metrics.csv")
                 elapsed = time.perf_counter() - run_started
                 left = elapsed / (epoch - start) * (epochs - epoch)
                 say(
                     f"epoch {epoch}/{epochs}  loss {row['train_loss']:.4g}  "
                     f"RMSE@{HORIZONS_S[-1]}s {row[f'val_rmse_{HORIZONS_S[-1]}s']:.3f} m"
                     f"{' (best)' if improved else ''}  {row['samples_per_s']:,.0f} samples/s  "
-                    f"data {100 * row['data_share']:.1f}%  {_format_duration(epoch_s)}"
-                    f"{f', ~{_format_duration(left)} left' if epoch < epochs else ''}"
+                    f"data {100 * row['data_share']:.1f}%  {format_duration(epoch_s)}"
+                    f"{f', ~{format_duration(left)} left' if epoch < epochs else ''}"
                 )
         except KeyboardInterrupt:
             done = len(history)
@@ -321,28 +296,3 @@ def train(
             ) from None
     say(f"best epoch {best_epoch}: val RMSE@{HORIZONS_S[-1]}s {best_rmse:.3f} m; run in {run}")
     return TrainResult(run, len(history), start, best_epoch, best_rmse, history)
-
-
-def _progress(console: Any, description: str, total: int) -> Any:
-    """A transient rich progress bar for one epoch (a no-op without a console)."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TaskProgressColumn,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    return Progress(
-        TextColumn(description),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TaskProgressColumn(),
-        TextColumn("loss {task.fields[loss]:.2f}"),
-        TextColumn("{task.fields[rate]:,.0f} samples/s"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-        disable=console is None or not console.is_terminal,
-    )

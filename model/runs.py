@@ -1,0 +1,120 @@
+"""Run-folder helpers shared by STP and MTP training: atomic files, metrics, seeds."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from model.metrics import HORIZONS_S
+
+#: What a run folder holds; one stopped before its first last.pt is started afresh.
+RUN_FILES = ("config.json", "metrics.csv", "best.pt", "last.pt")
+METRIC_FIELDS = (
+    "epoch",
+    "train_loss",
+    "val_loss",
+    *(f"val_rmse_{h}s" for h in HORIZONS_S),
+    "samples_per_s",
+    "data_share",
+    "epoch_s",
+)
+#: MTP runs also count targets per second (a sample holds up to eight).
+MTP_METRIC_FIELDS = (*METRIC_FIELDS[:-2], "targets_per_s", *METRIC_FIELDS[-2:])
+
+
+def epoch_generator(seed: int, epoch: int) -> torch.Generator:
+    """One generator per epoch, so a resumed run draws the same permutations."""
+    return torch.Generator().manual_seed(seed * 1_000_003 + epoch)
+
+
+def save_atomic(obj: Any, path: Path) -> None:
+    """``torch.save`` to a temporary file, then rename: a kill never leaves half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def write_text_atomic(text: str, path: Path) -> None:
+    """Write ``text`` to a temporary file, then rename."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def metrics_csv(history: list[dict[str, float]], fields: tuple[str, ...] = METRIC_FIELDS) -> str:
+    """The rows of ``metrics.csv``, six significant digits."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    for row in history:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return buf.getvalue()
+
+
+@contextmanager
+def deterministic(device: torch.device) -> Iterator[None]:
+    """Deterministic kernels for the run, the caller's setting restored after."""
+    before = torch.are_deterministic_algorithms_enabled()
+    warn_before = torch.is_deterministic_algorithms_warn_only_enabled()
+    # CUDA scatter kernels (GATConv's aggregation) have no deterministic variant: warn there.
+    torch.use_deterministic_algorithms(True, warn_only=device.type != "cpu")
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(before, warn_only=warn_before)
+
+
+@contextmanager
+def cpu_threads(threads: int) -> Iterator[None]:
+    """``torch.set_num_threads(threads)`` inside the block (0: leave it), restored after.
+
+    The layers are small, so more threads gain little, and on a busy machine they
+    spin-wait: one thread was 10x faster than two on a shared 2-core box.
+    """
+    before = torch.get_num_threads()
+    if threads > 0:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def format_duration(seconds: float) -> str:
+    """``1h02m``, ``3m05s`` or ``7s``."""
+    seconds = int(round(seconds))
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s" if m else f"{s}s"
+
+
+def progress_bar(console: Any, description: str, total: int) -> Any:
+    """A transient rich progress bar for one epoch (a no-op without a terminal console)."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TaskProgressColumn,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn(description),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TaskProgressColumn(),
+        TextColumn("loss {task.fields[loss]:.2f}"),
+        TextColumn("{task.fields[rate]:,.0f} samples/s"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+        disable=console is None or not console.is_terminal,
+    )
