@@ -37,6 +37,7 @@ from model.runs import (
     save_atomic,
     write_text_atomic,
 )
+from model.train import TrainResult
 from model.typing import Channels, StrPath
 
 #: The options that must match for a run folder to be resumed.
@@ -76,18 +77,6 @@ class MtpTrainConfig:
     val_targets: int = 0
 
 
-@dataclass(frozen=True)
-class MtpTrainResult:
-    """Where a run went and how it ended (the fields of :class:`model.train.TrainResult`)."""
-
-    run: Path
-    epochs_done: int
-    resumed_from: int
-    best_epoch: int
-    best_val_rmse_m: float
-    history: list[dict[str, float]]
-
-
 def train_mtp(
     data_dir: StrPath,
     out: StrPath,
@@ -101,7 +90,7 @@ def train_mtp(
     model: Channels = "gr",
     grad_clip: float = 10.0,
     residual: bool = True,
-) -> MtpTrainResult:
+) -> TrainResult:
     """Train the MTP network on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
     Args:
@@ -297,4 +286,4 @@ def train_mtp(
                 f"after epoch {done}"
             ) from None
     say(f"best epoch {best_epoch}: val RMSE@{HORIZONS_S[-1]}s {best_rmse:.3f} m; run in {run}")
-    return MtpTrainResult(run, len(history), start, best_epoch, best_rmse, history)
+    return TrainResult(run, len(history), start, best_epoch, best_rmse, history)
