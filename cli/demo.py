@@ -18,7 +18,7 @@ def main(
         Path, typer.Option("--out", help="Folder for everything the demo makes.")
     ] = Path("demo"),
     minutes: Annotated[float, typer.Option(help="Length of the synthetic recording.")] = 5.0,
-    epochs: Annotated[int, typer.Option(help="Training epochs (the paper trains 50).")] = 4,
+    epochs: Annotated[int, typer.Option(help="Training epochs (the paper trains 50).")] = 8,
     seed: Annotated[int, typer.Option(help="Seed of the recording and of the training.")] = 0,
 ) -> None:
     """Synthesise a US-101 recording, build the paper's dataset, train GR, evaluate, plot."""
@@ -55,6 +55,11 @@ def main(
 
         console.rule("4/5 ngsim evaluate: Table I (RMSE in metres)")
         console.print(evaluate([run_dir], built.out_dir).to_rich())
+        console.print(
+            f"[yellow]note:[/] {epochs} epochs on a {minutes:g}-minute recording leave GR far"
+            " from converged; it passes constant velocity after about 20 epochs on a 15-minute"
+            " one and keeps improving to epoch 50 (README, Table I)."
+        )
 
         console.rule("5/5 ngsim plot: Fig. 2 boxes, Fig. 3 scenes, training curves")
         for path in plot([run_dir], out / "plots"):
