@@ -7,6 +7,7 @@ import io
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -118,3 +119,59 @@ def progress_bar(console: Any, description: str, total: int) -> Any:
         transient=True,
         disable=console is None or not console.is_terminal,
     )
+
+
+@dataclass
+class RunState:
+    """Where training stands: the epochs so far and the best of them."""
+
+    history: list[dict[str, float]] = field(default_factory=list)
+    best_val_rmse_m: float = float("inf")
+    best_epoch: int = 0
+    epoch: int = 0
+
+
+def resume_or_start(
+    run: Path,
+    config: Any,
+    resume_keys: tuple[str, ...],
+    data_dir: Any,
+    net: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    device: torch.device,
+) -> RunState:
+    """Load ``run/last.pt`` into ``net`` and ``optimizer`` if it exists, else check ``run`` is new.
+
+    A run resumes only with the options it started with (``resume_keys`` of ``config``) and
+    on the same build; anything else is a ModelError, so no run mixes two set-ups.
+    """
+    from model.errors import ModelError
+
+    last_path = run / "last.pt"
+    if last_path.is_file():
+        state = torch.load(last_path, map_location=device, weights_only=True)
+        old = state["config"]
+        changed = [k for k in resume_keys if old.get(k) != getattr(config, k)]
+        if changed == ["data_manifest_sha256"]:
+            raise ModelError(
+                f"{run}: the build in {data_dir} changed since this run started "
+                "(its manifest.json differs); use another --out for a new run"
+            )
+        if changed:
+            was = ", ".join(f"{k}={old.get(k)!r}" for k in changed)
+            raise ModelError(
+                f"{run}: this run was started with {was}; give the same options to resume it "
+                "or another --out for a new run"
+            )
+        net.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        torch.set_rng_state(state["rng"].cpu())
+        return RunState(
+            state["history"], state["best_val_rmse_m"], state["best_epoch"], state["epoch"]
+        )
+    if run.exists() and (
+        not run.is_dir()
+        or any(p.name not in RUN_FILES and not p.name.endswith(".tmp") for p in run.iterdir())
+    ):
+        raise ModelError(f"{run}: exists and is not a run folder to resume (no last.pt)")
+    return RunState()

@@ -23,13 +23,13 @@ from model.evaluate import predict, resolve_device
 from model.metrics import HORIZONS_S, horizon_steps, weighted_mse
 from model.networks import CHANNELS, GNNRNN
 from model.runs import (
-    RUN_FILES,
     cpu_threads,
     deterministic,
     epoch_generator,
     format_duration,
     metrics_csv,
     progress_bar,
+    resume_or_start,
     save_atomic,
     write_text_atomic,
 )
@@ -163,33 +163,10 @@ def train(
         val_samples=int(val_index.numel()),
     )
 
-    history: list[dict[str, float]] = []
-    best_rmse, best_epoch, start = float("inf"), 0, 0
     last_path, best_path = run / "last.pt", run / "best.pt"
-    if last_path.is_file():
-        state = torch.load(last_path, map_location=dev, weights_only=True)
-        old = state["config"]
-        changed = [k for k in _RESUME_KEYS if old.get(k) != getattr(config, k)]
-        if changed == ["data_manifest_sha256"]:
-            raise ModelError(
-                f"{run}: the build in {data_dir} changed since this run started "
-                "(its manifest.json differs); use another --out for a new run"
-            )
-        if changed:
-            was = ", ".join(f"{k}={old.get(k)!r}" for k in changed)
-            raise ModelError(
-                f"{run}: this run was started with {was}; give the same options to resume it "
-                "or another --out for a new run"
-            )
-        net.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["rng"].cpu())
-        history = state["history"]
-        best_rmse, best_epoch, start = state["best_val_rmse_m"], state["best_epoch"], state["epoch"]
-    elif run.exists() and any(
-        p.name not in RUN_FILES and not p.name.endswith(".tmp") for p in run.iterdir()
-    ):
-        raise ModelError(f"{run}: exists and is not a run folder to resume (no last.pt)")
+    resumed = resume_or_start(run, config, _RESUME_KEYS, data_dir, net, optimizer, dev)
+    history, best_rmse = resumed.history, resumed.best_val_rmse_m
+    best_epoch, start = resumed.best_epoch, resumed.epoch
     run.mkdir(parents=True, exist_ok=True)
     write_text_atomic(
         json.dumps(asdict(config), indent=2, sort_keys=True) + "\n", run / "config.json"
