@@ -25,6 +25,16 @@ def _parse_overrides(pairs: list[str]) -> dict[str, str]:
     return overrides
 
 
+def _funnel_caption(p: dict) -> str:
+    """The five criteria with the thresholds this build used (from its manifest)."""
+    return (
+        f"T1 lane <= {p['max_lane_id']}, T2 {p['required_lane_changes']} lane change,"
+        f" T3 track >= {p['min_track_length_ft']:g} ft, T4 lane change in"
+        f" [{p['lc_local_y_min_ft']:g}, {p['lc_local_y_max_ft']:g}] ft,"
+        f" T5 lateral move > {p['min_lateral_move_ft']:g} ft"
+    )
+
+
 @app.command("build")
 def main(
     inputs: Annotated[
@@ -101,8 +111,7 @@ def main(
     manifest = result.manifest
     table = Table(
         title="Target funnel: vehicles still selected after each criterion",
-        caption="T1 never on a ramp, T2 one lane change, T3 track >= 1000 ft,"
-        " T4 lane change in [300, 1900] ft, T5 lateral move > 10 ft (paper preset)",
+        caption=_funnel_caption(manifest["params"]),
     )
     table.add_column("segment", no_wrap=True)
     for column in ("vehicles", "T1", "T2", "T3", "T4", "T5"):
