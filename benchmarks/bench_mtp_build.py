@@ -16,6 +16,8 @@ from pathlib import Path
 from _measure import in_child
 from bench_build import make_inputs
 
+from ngsim_pipeline.shards import shard_paths
+
 BUILD = """
 import time
 from ngsim_pipeline.build import build
@@ -39,7 +41,7 @@ def main() -> None:
     paths = make_inputs(args.workdir.parent / "build", args.minutes, 1)
     out = args.workdir / "build-mtp"
     built = in_child(BUILD.format(paths=paths, out=str(out)))
-    size_mb = sum(p.stat().st_size for p in out.glob("part-*.parquet")) / 2**20
+    size_mb = sum(p.stat().st_size for p in shard_paths(out)) / 2**20
     shutil.rmtree(out, ignore_errors=True)
     result = built.result
     print(f"input: {paths[0]}")

@@ -7,26 +7,11 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, err_console, run
-from ngsim_pipeline.ingest import IngestResult, ingest
+from cli._console import console, run
+from cli._report import print_ingest
+from ngsim_pipeline.ingest import ingest
 
 app = typer.Typer()
-
-
-def _summary(result: IngestResult) -> list[str]:
-    """One line per segment: size, frame range, lanes and the faults dropped."""
-    report = result.report
-    width = max((len(seg) for seg in report["segment"]), default=0)
-    lines = []
-    for row in report.iter_rows(named=True):
-        lines.append(
-            f"{row['segment']:<{width}}  {row['source_shape']:<8} {row['rows']:>11,} rows"
-            f" {row['vehicles']:>7,} vehicles  frames {row['first_frame']}-{row['last_frame']}"
-            f"  lanes {','.join(str(lane) for lane in row['lanes'])}"
-            f"  duplicates {row['duplicate_rows_dropped']:,}"
-            f"  conflicts {row['conflicting_rows']:,} ({row['conflicting_keys']:,} keys)"
-        )
-    return lines
 
 
 @app.command("ingest")
@@ -54,11 +39,7 @@ def main(
 ) -> None:
     """Read NGSIM trajectories into table `tracks` (and `ingest_report`) of a DuckDB file."""
     result = run(ingest, inputs, db, location=location, segment=segment, progress=progress)
-    for name in result.skipped:
-        err_console.print(f"skipped {name}", highlight=False)
-    console.print("ingest report (table ingest_report):", highlight=False)
-    for line in _summary(result):
-        console.print("  " + line, highlight=False, soft_wrap=True)
+    print_ingest(result.skipped, result.report)
     total = int(result.report["rows"].sum())
     console.print(
         f"wrote {db}: {total:,} rows in {result.report.height} segment(s)"

@@ -98,6 +98,17 @@ class ShardTensors:
         return replace(self, **changes)
 
 
+def shard_names(root: StrPath) -> list[str]:
+    """A build's shard files relative to it (``shards/part-NNNNN.parquet``), in order."""
+    root = Path(root)
+    names = sorted(f"shards/{p.name}" for p in (root / "shards").glob("part-*.parquet"))
+    if not names and any(root.glob("part-*.parquet")):
+        raise ModelError(f"{root}: an old build (shards beside manifest.json); rebuild it")
+    if not names:
+        raise ModelError(f"{root}: no shards/part-NNNNN.parquet shards")
+    return names
+
+
 def read_manifest(root: StrPath) -> dict[str, Any]:
     """The parsed ``manifest.json`` of a build folder."""
     path = Path(root) / "manifest.json"
@@ -125,7 +136,7 @@ class StarGraphShards:
     each with its :math:`(T_h, 2)` history; the label is the target's :math:`(T_f, 2)` future.
 
     Args:
-        root (str or Path): The build folder (``manifest.json``, ``part-NNNNN.parquet``).
+        root (str or Path): The build folder (``manifest.json``, ``shards/part-NNNNN.parquet``).
         pre_transform (callable, optional): A function of :class:`ShardTensors` returning
             :class:`ShardTensors`, applied once to the whole build after reading.
             (default: :obj:`None`)
@@ -144,10 +155,7 @@ class StarGraphShards:
     @property
     def raw_file_names(self) -> list[str]:
         """The shard files, in order."""
-        names = sorted(p.name for p in self.root.glob("part-*.parquet"))
-        if not names:
-            raise ModelError(f"{self.root}: no part-NNNNN.parquet shards")
-        return names
+        return shard_names(self.root)
 
     @property
     def processed_file_names(self) -> list[str]:

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import duckdb
+import polars as pl
 
 from ngsim_pipeline import __version__
 from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
@@ -25,11 +26,19 @@ _DUCKDB_MAGIC = b"DUCK"
 
 @dataclass(frozen=True)
 class BuildResult:
-    """A finished build: where it is, its manifest and how long each relation took."""
+    """A finished build: where it is, its manifest, relation timings and what ingest found."""
 
     out_dir: Path
     manifest: dict[str, Any]
     relation_runs: tuple[RelationRun, ...]
+    skipped: tuple[str, ...] = ()  # input files not read, each with the reason
+    ingest_report: pl.DataFrame | None = None  # one row per segment, as `ngsim ingest` reports
+
+
+@dataclass(frozen=True)
+class _Loaded:
+    inputs: list[dict[str, Any]]
+    skipped: tuple[str, ...]
 
 
 def is_duckdb_file(path: Path) -> bool:
@@ -80,15 +89,28 @@ def load_input(
     progress: bool,
 ) -> list[dict[str, Any]]:
     """Fill `tracks` and `ingest_report` from NGSIM files or an ingested database."""
+    return _load(con, inputs, location=location, segment=segment, progress=progress).inputs
+
+
+def _load(
+    con: duckdb.DuckDBPyConnection,
+    inputs: Sequence[str | Path],
+    *,
+    location: str | None,
+    segment: str | None,
+    progress: bool,
+) -> _Loaded:
+    """As `load_input`, also saying which files were skipped (an ingested database: none)."""
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and is_duckdb_file(paths[0]):
-        return _copy_ingested(con, paths[0])
+        return _Loaded(_copy_ingested(con, paths[0]), ())
     from ngsim_pipeline.ingest import load_tracks
 
     result = load_tracks(con, paths, location=location, segment=segment, progress=progress)
-    return [
+    files = [
         {"name": f.name, "size": f.size, "sha256": f.sha256, "shape": f.shape} for f in result.files
     ]
+    return _Loaded(files, result.skipped)
 
 
 def _check_target(out_dir: Path, force: bool) -> None:
@@ -128,9 +150,8 @@ def build(
     try:
         con = duckdb.connect(str(staged / INSPECT_DB_NAME))
         try:
-            input_files = load_input(
-                con, inputs, location=location, segment=segment, progress=progress
-            )
+            loaded = _load(con, inputs, location=location, segment=segment, progress=progress)
+            input_files = loaded.inputs
             relations = materialised_relations(params.task)
             with step_progress(progress) as bar:
                 task = bar.add_task("build", total=len(relations) + 1, detail="")
@@ -158,6 +179,7 @@ def build(
                 )
                 write_manifest(manifest, staged)
                 bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
+            report = con.sql("select * from ingest_report order by segment").pl()
             con.execute("checkpoint")
         finally:
             con.close()
@@ -166,12 +188,18 @@ def build(
     except BaseException:
         discard(staged)
         raise
-    return BuildResult(out_dir=out_dir, manifest=manifest, relation_runs=tuple(runs))
+    return BuildResult(
+        out_dir=out_dir,
+        manifest=manifest,
+        relation_runs=tuple(runs),
+        skipped=loaded.skipped,
+        ingest_report=report,
+    )
 
 
 def _fsync_tree(folder: Path) -> None:
     """Flush every file so that the rename publishes complete data after a crash."""
-    for path in folder.iterdir():
+    for path in sorted(folder.rglob("*")):
         if path.is_file():
             fd = os.open(path, os.O_RDONLY)
             try:

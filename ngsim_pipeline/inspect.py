@@ -12,6 +12,7 @@ from ngsim_pipeline.build import INSPECT_DB_NAME
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.shards import shard_paths
 from ngsim_pipeline.sql_files import pipeline_relations
 
 
@@ -27,6 +28,7 @@ class Build:
         self.build_dir = Path(build_dir)
         if not (self.build_dir / MANIFEST_NAME).is_file():
             raise NgsimError(f"{self.build_dir}: not an ngsim build (no {MANIFEST_NAME})")
+        shard_paths(self.build_dir)  # an old layout is told to rebuild
         db_path = self.build_dir / INSPECT_DB_NAME
         if not db_path.is_file():
             raise NgsimError(f"{self.build_dir}: the build has no {INSPECT_DB_NAME} to query")

@@ -10,9 +10,8 @@ from typing import Any
 import duckdb
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import ShardFile, shard_schema
+from ngsim_pipeline.shards import SCHEMA_VERSION, ShardFile, params_fingerprint, shard_schema
 
-SCHEMA_VERSION = 1
 MANIFEST_NAME = "manifest.json"
 FUNNEL_CRITERIA = ("T1", "T2", "T3", "T4", "T5")
 
@@ -146,6 +145,7 @@ def build_manifest(
         "package": {"name": "ngsim-pipeline", "version": package_version},
         "params": params.as_dict()
         | {"history_points": params.history_points, "future_points": params.future_points},
+        "params_sha256": params_fingerprint(params),
         "inputs": sorted(inputs, key=lambda item: item["name"]),
         "segments": segments,
         "funnel": funnel_from(con),

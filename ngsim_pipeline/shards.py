@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,9 +12,13 @@ import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.pipeline import bind_values, streamed_relation
 
+SCHEMA_VERSION = 1  # of the shard columns and the manifest (SPEC §5)
+SHARDS_DIR = "shards"  # a build's shards: BUILD/shards/part-NNNNN.parquet
+SOURCE_RATE_HZ = 10  # NGSIM rows are 0.1 s apart
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
 N_TARGET_PLACES = 8  # MTP: the ego's slots 1-8 (docs/mtp.md)
 SORT_KEYS = {"stp": ("segment", "target_id", "frame"), "mtp": ("segment", "frame", "ego_id")}
@@ -33,9 +38,43 @@ class ShardLayout:
 class ShardFile:
     """One written shard: its file name, rows and checksum (for the manifest)."""
 
-    name: str
+    name: str  # relative to the build folder: shards/part-NNNNN.parquet
     rows: int
     sha256: str
+
+
+def shard_paths(build_dir: Path) -> list[Path]:
+    """The shard files of a build, in order; a build of the old layout is told to rebuild."""
+    paths = sorted((build_dir / SHARDS_DIR).glob("part-*.parquet"))
+    if not paths and any(build_dir.glob("part-*.parquet")):
+        raise NgsimError(
+            f"{build_dir}: an old build (shards beside manifest.json, not in {SHARDS_DIR}/);"
+            " rebuild it with this version of `ngsim build`"
+        )
+    return paths
+
+
+def params_fingerprint(params: BuildParams) -> str:
+    """sha256 of the build's parameters as canonical JSON: equal parameters, equal value."""
+    text = json.dumps(params.as_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def shard_metadata(params: BuildParams) -> dict[str, str]:
+    """Key-value metadata of every shard file, so that a shard copied alone says what it is."""
+    return {
+        "ngsim.schema_version": str(SCHEMA_VERSION),
+        "ngsim.task": params.task,
+        "ngsim.units": "ft",
+        "ngsim.source_rate_hz": str(SOURCE_RATE_HZ),
+        "ngsim.history_frames": str(params.history_frames),
+        "ngsim.history_step_frames": str(params.history_step_frames),
+        "ngsim.history_points": str(params.history_points),
+        "ngsim.future_frames": str(params.future_frames),
+        "ngsim.future_step_frames": str(params.future_step_frames),
+        "ngsim.future_points": str(params.future_points),
+        "ngsim.params_sha256": params_fingerprint(params),
+    }
 
 
 def _fixed(value_type: pa.DataType, width: int) -> pa.DataType:
@@ -136,7 +175,7 @@ class _ShardSink:
         group, rest = merged.slice(0, rows), merged.slice(rows)
         self._pending, self._pending_rows = [rest], rest.num_rows
         if self._writer is None:
-            name = f"part-{len(self.files):05d}.parquet"
+            name = f"{SHARDS_DIR}/part-{len(self.files):05d}.parquet"
             self._writer = pq.ParquetWriter(
                 self.out_dir / name, self.schema, compression=self.layout.compression
             )
@@ -180,12 +219,14 @@ def write_shards(
     layout: ShardLayout = ShardLayout(),
     on_window: Callable[[int, int], None] | None = None,
 ) -> list[ShardFile]:
-    """Write `part-NNNNN.parquet` files of the task's samples, rows in shard order.
+    """Write `shards/part-NNNNN.parquet` files of the task's samples, rows in shard order.
 
-    STP reads the materialised `shard_samples`; MTP runs the streamed relation window
-    by window (`on_window(done, total)` reports progress), so memory stays bounded.
+    Every file carries :func:`shard_metadata`. STP reads the materialised `shard_samples`;
+    MTP runs the streamed relation window by window (`on_window(done, total)` reports
+    progress), so memory stays bounded.
     """
-    schema = shard_schema(params)
+    schema = shard_schema(params).with_metadata(shard_metadata(params))
+    (out_dir / SHARDS_DIR).mkdir(exist_ok=True)
     sink = _ShardSink(out_dir, schema, layout)
     columns = ", ".join(schema.names)
     if params.task == "stp":

@@ -152,12 +152,13 @@ def write_build(
     rows_per_file: int = 64,
     **kwargs: object,
 ) -> Path:
-    """Write a fake build folder (``manifest.json``, ``part-NNNNN.parquet``) and return it."""
+    """Write a fake build folder (``manifest.json``, ``shards/part-*.parquet``) and return it."""
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
+    (root / "shards").mkdir(parents=True, exist_ok=True)
     table = make_samples(num_targets, samples_per_target, seed, **kwargs)  # type: ignore[arg-type]
     for part, start in enumerate(range(0, table.num_rows, rows_per_file)):
-        pq.write_table(table.slice(start, rows_per_file), root / f"part-{part:05d}.parquet")
+        part_path = root / "shards" / f"part-{part:05d}.parquet"
+        pq.write_table(table.slice(start, rows_per_file), part_path)
     splits = table.column("split").to_pylist()
     manifest = {
         "counts": {"samples": table.num_rows, **{s: splits.count(s) for s in sorted(set(splits))}},

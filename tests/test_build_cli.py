@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from ngsim_pipeline.inspect import open_build
+from ngsim_pipeline.shards import shard_paths
 from tests.stp_cases import CASES, DEFAULT_SEGMENT
 
 runner = CliRunner()
@@ -87,10 +88,11 @@ def test_build_prints_the_funnel_and_writes_shards(input_csv, tmp_path) -> None:
     assert manifest["counts"]["samples_by_split"] == {"train": 181, "val": 61}
     assert manifest["inputs"][0]["name"] == "trajectories-0750am-0805am.csv"
     assert "samples: 242 (train 181, val 61)" in result.output
-    assert sorted(p.name for p in out.iterdir()) == [
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
         "inspect.duckdb",
         "manifest.json",
-        "part-00000.parquet",
+        "shards",
+        "shards/part-00000.parquet",
     ]
 
 
@@ -98,14 +100,18 @@ def test_two_builds_are_byte_identical(input_csv, tmp_path) -> None:
     outs = [tmp_path / "one", tmp_path / "two"]
     for out in outs:
         assert build_cli(str(input_csv), "--out", str(out)).exit_code == 0
-    for name in ("manifest.json", "part-00000.parquet"):
+    for name in ("manifest.json", "shards/part-00000.parquet"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
 
 
 def test_existing_build_needs_force_and_survives_errors(input_csv, tmp_path) -> None:
     out = tmp_path / "b"
     assert build_cli(str(input_csv), "--out", str(out)).exit_code == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix != ".duckdb"}
+    before = {
+        str(p.relative_to(out)): p.read_bytes()
+        for p in out.rglob("*")
+        if p.is_file() and p.suffix != ".duckdb"
+    }
 
     again = build_cli(str(input_csv), "--out", str(out))
     assert again.exit_code == 1
@@ -121,7 +127,11 @@ def test_existing_build_needs_force_and_survives_errors(input_csv, tmp_path) -> 
     broken = build_cli(str(bad), "--out", str(out), "--force")
     assert broken.exit_code == 1 and "line 2" in broken.output
 
-    after = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix != ".duckdb"}
+    after = {
+        str(p.relative_to(out)): p.read_bytes()
+        for p in out.rglob("*")
+        if p.is_file() and p.suffix != ".duckdb"
+    }
     assert after == before
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".b.partial")]
 
@@ -149,7 +159,7 @@ def test_a_recording_without_targets_gives_an_empty_valid_build(tmp_path) -> Non
     # by hand (stp_cases): 4 vehicles fail T2, one T3, one T4
     assert funnel == {"vehicles": 6, "T1": 6, "T2": 2, "T3": 1, "T4": 0, "T5": 0}
     assert manifest["counts"]["samples"] == 0
-    shard = pl.read_parquet(out / "part-00000.parquet")
+    shard = pl.read_parquet(out / "shards" / "part-00000.parquet")
     assert shard.height == 0 and "hist" in shard.columns
 
 
@@ -231,7 +241,9 @@ def test_sigkill_leaves_the_old_build_or_the_new_one(tmp_path) -> None:
         assert (out / "manifest.json").read_bytes() == old  # same input: same bytes
         for shard in manifest["shards"]:
             assert pl.read_parquet(out / shard["name"]).height == shard["rows"]
-        assert sorted(p.name for p in out.glob("part-*")) == [s["name"] for s in manifest["shards"]]
+        assert [str(p.relative_to(out)) for p in shard_paths(out)] == [
+            s["name"] for s in manifest["shards"]
+        ]
 
 
 def test_build_from_an_ingested_database(input_csv, tmp_path) -> None:
@@ -241,8 +253,8 @@ def test_build_from_an_ingested_database(input_csv, tmp_path) -> None:
     from_db, from_csv = tmp_path / "from-db", tmp_path / "from-csv"
     assert build_cli(str(db), "--out", str(from_db)).exit_code == 0
     assert build_cli(str(input_csv), "--out", str(from_csv)).exit_code == 0
-    assert (from_db / "part-00000.parquet").read_bytes() == (
-        from_csv / "part-00000.parquet"
+    assert (from_db / "shards/part-00000.parquet").read_bytes() == (
+        from_csv / "shards/part-00000.parquet"
     ).read_bytes()
     manifest = json.loads((from_db / "manifest.json").read_text())
     assert manifest["inputs"] == json.loads((from_csv / "manifest.json").read_text())["inputs"]

@@ -15,7 +15,7 @@ import pytest
 from ngsim_pipeline.build import build
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS
+from ngsim_pipeline.shards import N_SLOTS, shard_paths
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
 from tests.reference import stp_reference as ref
 
@@ -39,7 +39,7 @@ def _build_and_reference(recording_file, tmp_path_factory, params: BuildParams):
         sql_candidates = built.relation("int_candidates_judged")
     targets = ref.select_targets(tracks, params)
     samples = ref.build_samples(tracks, targets, params)
-    shards = pq.read_table(sorted(out.glob("part-*.parquet")))
+    shards = pq.read_table(shard_paths(out))
     return result.manifest, sql_targets, sql_candidates, shards, tracks, targets, samples
 
 

@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from model.data import StarGraphLoader, StarGraphShards
+from model.data import StarGraphLoader, StarGraphShards, shard_names
 from model.errors import ModelError
 from tests.shard_factory import write_build
 
@@ -24,7 +24,7 @@ def build(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_tensors_equal_the_parquet_rows(build: Path) -> None:
     shards = StarGraphShards(build)
     data = shards.data
-    rows = pq.read_table(sorted(build.glob("part-*.parquet"))).to_pylist()
+    rows = pq.read_table([build / n for n in shard_names(build)]).to_pylist()
     manifest = json.loads((build / "manifest.json").read_text())
     assert data.num_samples == len(rows) == manifest["counts"]["samples"]
     assert (data.num_slots, data.history_points, data.future_points) == (9, 16, 10)
@@ -43,7 +43,7 @@ def test_tensors_equal_the_parquet_rows(build: Path) -> None:
 
 def test_splits_partition_the_samples(build: Path) -> None:
     data = StarGraphShards(build).data
-    parts = sorted(build.glob("part-*.parquet"))
+    parts = [build / n for n in shard_names(build)]
     splits = pq.read_table(parts, columns=["split"]).column("split").to_pylist()
     index = [data.split_index(s) for s in ("train", "val", "test")]
     assert [i.numel() for i in index] == [splits.count(s) for s in ("train", "val", "test")]
@@ -72,12 +72,12 @@ def test_getitem_is_a_pyg_data(build: Path) -> None:
     d = shards[5]
     m = int(shards.data.hist_mask[5].sum()) - 1
     assert d.x.shape == (m + 1, 16, 2) and d.edge_index.shape == (2, 2 * m + 1)
-    assert shards.raw_file_names[0] == "part-00000.parquet"
+    assert shards.raw_file_names[0] == "shards/part-00000.parquet"
 
 
 def test_missing_column_names_file_and_column(tmp_path: Path) -> None:
     root = write_build(tmp_path / "b", num_targets=1, samples_per_target=3)
-    part = root / "part-00000.parquet"
+    part = root / "shards" / "part-00000.parquet"
     pq.write_table(pq.read_table(part).drop_columns(["fut"]), part)
     with pytest.raises(ModelError, match=r"part-00000\.parquet: column fut is missing"):
         StarGraphShards(root)
@@ -87,7 +87,7 @@ def test_variable_list_is_refused(tmp_path: Path) -> None:
     import pyarrow as pa
 
     root = write_build(tmp_path / "b", num_targets=1, samples_per_target=3)
-    part = root / "part-00000.parquet"
+    part = root / "shards" / "part-00000.parquet"
     table = pq.read_table(part)
     i = table.schema.get_field_index("hist_mask")
     table = table.set_column(i, "hist_mask", table.column("hist_mask").cast(pa.list_(pa.bool_())))

@@ -12,6 +12,7 @@ import torch
 from typer.testing import CliRunner
 
 from cli.main import app
+from model.data import shard_names
 from model.errors import ModelError
 from model.evaluate import evaluate
 from model.plots import plot
@@ -29,7 +30,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Path]]:
 
 def _cv_rmse_by_numpy(build: Path, split: str) -> np.ndarray:
     """Constant velocity straight from the Parquet rows: last step of 0.2 s, horizons 1..5 s."""
-    table = pq.read_table(sorted(build.glob("part-*.parquet")))
+    table = pq.read_table([build / n for n in shard_names(build)])
     keep = np.array(table.column("split").to_pylist()) == split
     hist = np.array(table.column("hist").to_pylist(), dtype=np.float64)[keep].reshape(-1, 9, 16, 2)
     fut = np.array(table.column("fut").to_pylist(), dtype=np.float64)[keep].reshape(-1, 10, 2)

@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
+from model.data import shard_names
 from model.errors import ModelError
 from model.metrics import FT_TO_M, weighted_mse
 from model.mtp.data import MtpLoader, MtpShards, is_mtp_build
@@ -79,7 +80,7 @@ def test_is_mtp_build(build: Path, tmp_path: Path) -> None:
 
 
 def test_shapes_and_values_match_the_shard_rows(build: Path, data) -> None:
-    table = pq.read_table(sorted(build.glob("part-*.parquet")))
+    table = pq.read_table([build / n for n in shard_names(build)])
     b = table.num_rows
     assert b > 20 and data.num_samples == b
     assert data.hist.shape == (b, 33, 16, 2) and data.hist_mask.shape == (b, 33)
@@ -103,7 +104,7 @@ def test_shapes_and_values_match_the_shard_rows(build: Path, data) -> None:
 
 
 def test_broken_node_slots_are_named(build: Path, tmp_path: Path) -> None:
-    table = pq.read_table(sorted(build.glob("part-*.parquet")))
+    table = pq.read_table([build / n for n in shard_names(build)])
     slots = np.array(table["node_slots"].to_pylist(), dtype=np.int8)
     mask = np.array(table["hist_mask"].to_pylist())
     empty = int(np.nonzero(~mask[0])[0][0])  # an empty node of row 0
@@ -116,8 +117,8 @@ def test_broken_node_slots_are_named(build: Path, tmp_path: Path) -> None:
         pa.FixedSizeListArray.from_arrays(pa.array(slots.flatten(), pa.int8()), 72),
     )
     folder = tmp_path / "bad"
-    folder.mkdir()
-    pq.write_table(bad, folder / "part-00000.parquet")
+    (folder / "shards").mkdir(parents=True)
+    pq.write_table(bad, folder / "shards" / "part-00000.parquet")
     (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
     with pytest.raises(ModelError, match="column node_slots: row 0 names an empty node"):
         MtpShards(folder)

@@ -16,7 +16,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from model.data import FRAMES_PER_SECOND
+from model.data import FRAMES_PER_SECOND, shard_names
 from model.errors import ModelError
 from model.mtp.graph import MtpBatch, collate_mtp
 from model.typing import StrPath
@@ -215,7 +215,7 @@ class MtpShards:
     r"""The MTP samples of one ``ngsim build --task mtp`` folder, as whole tensors.
 
     Args:
-        root (str or Path): The build folder (``manifest.json``, ``part-NNNNN.parquet``).
+        root (str or Path): The build folder (``manifest.json``, ``shards/part-NNNNN.parquet``).
     """
 
     def __init__(self, root: StrPath) -> None:
@@ -226,10 +226,7 @@ class MtpShards:
     @property
     def raw_file_names(self) -> list[str]:
         """The shard files, in order."""
-        names = sorted(p.name for p in self.root.glob("part-*.parquet"))
-        if not names:
-            raise ModelError(f"{self.root}: no part-NNNNN.parquet shards")
-        return names
+        return shard_names(self.root)
 
     def process(self) -> MtpTensors:
         """Read every shard into one :class:`MtpTensors`."""
