@@ -9,6 +9,8 @@ import typer
 from rich.table import Table
 
 from cli._console import console, user_errors
+from cli._report import print_ingest
+from ngsim_pipeline.notes import size_text, split_landing_notes
 
 app = typer.Typer()
 
@@ -90,6 +92,7 @@ def main(
         if preset not in PRESETS:
             raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
         overrides = _parse_overrides(set_ or [])
+        val_size_given = val_size is not None or "val_size" in overrides
         for name, value in (
             ("split", split),
             ("val_size", val_size),
@@ -108,7 +111,31 @@ def main(
             force=force,
             progress=not quiet,
         )
+    if result.ingest_report is not None:
+        print_ingest(result.skipped, result.ingest_report)
     manifest = result.manifest
+    if manifest["task"] == "mtp":
+        console.print(_mtp_funnel(manifest))
+    else:
+        console.print(_target_funnel(manifest))
+        for seg, counts in manifest["funnel"].items():
+            console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
+    counts = manifest["counts"]
+    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
+    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
+    split = manifest["split"]
+    if counts["samples"] and split["val_fell_back_to_paper_share"] and val_size_given:
+        console.print(
+            f"[yellow]note:[/] --val-size {size_text(split['requested_val_size'])} is half the"
+            f" samples or more; validation uses the paper's share: {split['n_val']:,}"
+        )
+    for note in split_landing_notes(manifest):
+        console.print(f"[yellow]note:[/] {note}")
+    console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")
+
+
+def _target_funnel(manifest: dict) -> Table:
+    """STP: the vehicles still selected after each criterion, per segment."""
     table = Table(
         title="Target funnel: vehicles still selected after each criterion",
         caption=_funnel_caption(manifest["params"]),
@@ -118,22 +145,24 @@ def main(
         table.add_column(column, justify="right")
     for seg, counts in manifest["funnel"].items():
         table.add_row(seg, *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")))
-    console.print(table)
-    if manifest["task"] == "stp":
-        for seg, counts in manifest["funnel"].items():
-            console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
-    counts = manifest["counts"]
-    if manifest["task"] == "mtp":
-        console.print(
-            f"MTP: {counts['ego_frames']:,} ego frames, {counts['targets']:,} targets,"
-            f" {counts['surrounding']:,} surrounding vehicles"
-            f" ({counts['surrounding_dropped']:,} beyond the cap)"
-        )
-    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
-    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
-    if counts["samples"] and manifest["split"]["val_fell_back_to_paper_share"]:
-        console.print(
-            f"[yellow]note:[/] --val-size {manifest['split']['requested_val_size']:g} is half the"
-            f" samples or more; validation uses the paper's share: {manifest['split']['n_val']:,}"
-        )
-    console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")
+    return table
+
+
+def _mtp_funnel(manifest: dict) -> Table:
+    """MTP: ego frames, their slots that became targets (or why not), surrounding vehicles."""
+    counts, params = manifest["counts"], manifest["params"]
+    table = Table(title="MTP funnel: ego frames to samples")
+    table.add_column("step")
+    table.add_column("count", justify="right")
+    table.add_row(
+        f"ego frames (every {params['mtp_frame_step']} frame(s))", f"{counts['ego_frames']:,}"
+    )
+    table.add_row("ego slots that are targets", f"{counts['targets']:,}")
+    for reason, n in counts["ego_slots_not_targets"].items():
+        table.add_row(f"  not a target: {reason}", f"{n:,}")
+    table.add_row("surrounding vehicles kept", f"{counts['surrounding']:,}")
+    table.add_row(
+        f"  beyond the cap of {params['mtp_max_surrounding']}", f"{counts['surrounding_dropped']:,}"
+    )
+    table.add_row(f"samples (>= {params['mtp_min_targets']} target(s))", f"{counts['samples']:,}")
+    return table

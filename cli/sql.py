@@ -7,11 +7,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
 from rich.table import Table
 
 from cli._console import console, user_errors
 
 app = typer.Typer()
+_UNCUT_WIDTH = 100_000  # wide enough that no cell is cut; a table is only as wide as its cells
 
 
 @app.command("sql")
@@ -37,7 +39,9 @@ def main(
     else:
         table = Table(*frame.columns)
         for row in frame.head(max_rows).iter_rows():
-            table.add_row(*("" if v is None else str(v) for v in row))
-        console.print(table)
+            table.add_row(*("NULL" if v is None else str(v) for v in row))
+        # A terminal gets a table that fits it; a pipe or file gets every cell whole.
+        out = console if console.is_terminal else Console(width=_UNCUT_WIDTH, highlight=False)
+        out.print(table)
         if frame.height > max_rows:
-            console.print(f"({frame.height:,} rows, {max_rows} shown)")
+            out.print(f"({frame.height:,} rows, {max_rows} shown)")

@@ -9,7 +9,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from cli._console import console, run
+from cli._console import console, err_console, run
 
 app = typer.Typer()
 
@@ -48,7 +48,7 @@ def main(
         TextColumn("{task.completed:,.0f}/{task.total:,.0f} steps"),
         TextColumn("{task.fields[rate]}"),
         TimeRemainingColumn(),
-        console=console,
+        console=err_console,  # stdout stays for the summary
         transient=True,
     ) as bar:
         task = bar.add_task(location, total=1, rate="")
@@ -57,6 +57,8 @@ def main(
             elapsed = bar.tasks[task].elapsed or 0.0
             rate = f"{done / elapsed:,.0f} steps/s" if elapsed > 0 else ""
             bar.update(task, completed=done, total=total, rate=rate)
+            if done == total:
+                bar.update(task, description=f"{location}, then writing {fmt}", rate="")
 
         summary = run(
             synthesize,

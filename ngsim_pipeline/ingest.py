@@ -25,6 +25,7 @@ from rich.progress import Progress
 
 from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError, NgsimError
+from ngsim_pipeline.progress import short_label
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
 from ngsim_pipeline.sources.readers import RAW, create_staging, insert
@@ -179,7 +180,7 @@ def _run_polled(
     """Run ``work`` (DuckDB calls on ``con``), showing DuckDB's query progress under ``label``."""
     if bar is None:
         return work()
-    task = bar.add_task(label, total=100, note="")
+    task = bar.add_task(short_label(label), total=100, note="")
     outcome: dict[str, object] = {}
 
     def target() -> None:

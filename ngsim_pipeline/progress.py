@@ -13,6 +13,12 @@ from rich.progress import (
 )
 
 progress_console = Console(stderr=True)
+LABEL_WIDTH = 32  # a progress label longer than this is cut, so the bars keep their place
+
+
+def short_label(text: str, width: int = LABEL_WIDTH) -> str:
+    """`text` cut to `width` characters, keeping its end (a file name's telling part)."""
+    return text if len(text) <= width else "…" + text[-(width - 1) :]
 
 
 def step_progress(enabled: bool = True) -> Progress:

@@ -74,8 +74,11 @@ def simulate(config: SynthConfig, progress: Callable[[int, int], None] | None = 
     cols = build_columns(site, trace, t0, np.random.default_rng(noise_seed))
     stats = recording_stats(cols, trace, site)
     stats["simulate_s"] = round(time.perf_counter() - started, 3)
-    stats["segment"] = f"{site.location}/{segment}"
-    return Recording(location=site.location, segment=segment, t0_ms=t0, columns=cols, stats=stats)
+    recording = Recording(
+        location=site.location, segment=segment, t0_ms=t0, columns=cols, stats=stats
+    )
+    stats["segment"] = recording.segment_key  # the name `ngsim build` gives the same file
+    return recording
 
 
 def default_file_name(location: str, recording: int, fmt: str) -> str:
