@@ -61,7 +61,7 @@ def main(
         done = run(download, out, locations, zips=zips, options=options, progress=progress)
     for item in done:
         what = f"{item.rows:,} rows" if item.rows is not None else f"{item.size:,} bytes"
-        note = " (resumed)" if item.resumed else ""
+        note = " (resumed)" if item.resumed else " (already there)" if item.already_there else ""
         console.print(
             f"{out / item.name}: {what}, sha256 {item.sha256[:16]}…{note}", highlight=False
         )

@@ -69,6 +69,7 @@ class Downloaded:
     size: int
     sha256: str
     resumed: bool
+    already_there: bool = False  # complete from an earlier run (same sha256): not fetched
 
 
 def _check_location(location: str) -> str:
@@ -90,6 +91,8 @@ def _get(url: str, options: DownloadOptions, headers: dict[str, str] | None = No
     try:
         return urllib.request.urlopen(request, timeout=options.timeout_s)
     except urllib.error.HTTPError as exc:
+        if exc.code >= 500 or exc.code == 429:  # the server's trouble: worth another try
+            raise ConnectionError(f"{url}: HTTP {exc.code} {exc.reason}") from None
         raise NgsimError(f"{url}: HTTP {exc.code} {exc.reason}") from None
     except (urllib.error.URLError, OSError) as exc:
         raise ConnectionError(f"{url}: {getattr(exc, 'reason', exc)}") from None
@@ -275,6 +278,19 @@ def download_zip(
     return Downloaded(name, None, final.stat().st_size, _file_sha256(final), resumed)
 
 
+def _already_complete(
+    out_dir: Path, record: dict[str, Any], location: str, kind: str
+) -> Downloaded | None:
+    """A file that download.json lists for this location and kind, still with its sha256."""
+    for name, entry in record["files"].items():
+        path = out_dir / name
+        if entry["location"] != location or entry["kind"] != kind or not path.is_file():
+            continue
+        if path.stat().st_size == entry["size"] and _file_sha256(path) == entry["sha256"]:
+            return Downloaded(name, entry["rows"], entry["size"], entry["sha256"], False, True)
+    return None
+
+
 def download(
     out_dir: str | Path,
     locations: Sequence[str] = ("us-101",),
@@ -294,6 +310,11 @@ def download(
         record = json.loads(record_path.read_text(encoding="utf-8"))
     done = []
     for location in dict.fromkeys(_check_location(loc) for loc in locations):
+        kind = "zip" if zips else "rows"
+        complete = _already_complete(out_dir, record, location, kind)
+        if complete is not None:
+            done.append(complete)
+            continue
         fetch = download_zip if zips else download_rows
         item = fetch(out_dir, location, options, progress)
         record["files"][item.name] = {

@@ -28,14 +28,21 @@ def combined(tmp_path_factory) -> tuple[Path, Path]:
     return us, i80
 
 
-@pytest.fixture()
-def data(combined) -> PortalData:
+@pytest.fixture(scope="module")
+def served(combined) -> tuple[list[list[str]], bytes]:
+    """The portal's rows (both sites) and a US-101 zip, read once."""
     us, i80 = combined
     rows = PortalData.from_combined_csv(us).rows + PortalData.from_combined_csv(i80).rows
     zipped = io.BytesIO()
     with zipfile.ZipFile(zipped, "w") as archive:
         archive.write(us, "us-101-vehicle-trajectory-data/all.csv")
-    return PortalData(rows=rows, attachments={"US-101-LosAngeles-CA.zip": zipped.getvalue()})
+    return rows, zipped.getvalue()
+
+
+@pytest.fixture()
+def data(served) -> PortalData:
+    rows, zipped = served
+    return PortalData(rows=rows, attachments={"US-101-LosAngeles-CA.zip": zipped})
 
 
 def fetch(url: str, out: Path, *args: str):
@@ -74,6 +81,11 @@ def test_interrupted_download_resumes_to_the_same_bytes(data, tmp_path) -> None:
     assert record["dataset"] == "8ect-6jqj"
     assert entry["rows"] == entry["api_rows"] == us_rows
     assert entry["sha256"] == hashlib.sha256(got).hexdigest() and entry["size"] == len(got)
+
+    with portal(data) as url:
+        again = fetch(url, tmp_path / "cut")
+    assert again.exit_code == 0 and "(already there)" in again.output
+    assert not [r for r in data.requests if "%24offset=" in r][len(pages) :]  # nothing fetched
 
     built = runner.invoke(app, ["build", str(tmp_path / "cut"), "--out", str(tmp_path / "b")])
     assert built.exit_code == 0, built.output
