@@ -31,9 +31,9 @@ def _funnel_caption(p: dict) -> str:
     """The five criteria with the thresholds this build used (from its manifest)."""
     return (
         f"T1 lane <= {p['max_lane_id']}, T2 {p['required_lane_changes']} lane change,"
-        f" T3 track >= {p['min_track_length_ft']:g} ft, T4 lane change in"
-        f" [{p['lc_local_y_min_ft']:g}, {p['lc_local_y_max_ft']:g}] ft,"
-        f" T5 lateral move > {p['min_lateral_move_ft']:g} ft"
+        f" T3 track >= {p['min_track_length_ft']:,.12g} ft, T4 lane change in"
+        f" [{p['lc_local_y_min_ft']:,.12g}, {p['lc_local_y_max_ft']:,.12g}] ft,"
+        f" T5 lateral move > {p['min_lateral_move_ft']:,.12g} ft"
     )
 
 

@@ -101,3 +101,11 @@ def test_long_progress_labels_are_cut_to_keep_their_end() -> None:
     label = short_label(name)
     assert len(label) == 32 and label.endswith("0805am/trajectories.txt") and label[0] == "…"
     assert short_label("short.txt") == "short.txt"
+
+
+def test_thresholds_print_as_plain_numbers(input_csv, tmp_path: Path) -> None:  # noqa: F811
+    out = str(tmp_path / "b")
+    result = build(str(input_csv), "--out", out, "--set", "lc_local_y_max_ft=2000000")
+    assert result.exit_code == 0, result.output
+    assert "T4 lane change in [300, 2,000,000] ft" in " ".join(result.output.split())
+    assert "e+" not in result.output
