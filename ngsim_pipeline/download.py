@@ -14,7 +14,6 @@ before they go into the API's query, so no user text reaches it.
 from __future__ import annotations
 
 import csv
-import hashlib
 import http.client
 import io
 import json
@@ -30,6 +29,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.shards import file_sha256
 
 DATASET_ID = "8ect-6jqj"
 PORTAL_URL = "https://data.transportation.gov"
@@ -162,14 +162,6 @@ def _sync(handle: io.BufferedWriter) -> None:
     os.fsync(handle.fileno())
 
 
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def download_rows(
     out_dir: Path, location: str, options: DownloadOptions, progress: Progress | None = None
 ) -> Downloaded:
@@ -220,7 +212,7 @@ def download_rows(
     os.replace(partial, final)
     checkpoint.unlink()
     size = final.stat().st_size
-    return Downloaded(name, state["rows"], size, _file_sha256(final), resumed)
+    return Downloaded(name, state["rows"], size, file_sha256(final), resumed)
 
 
 def zip_attachments(options: DownloadOptions) -> list[dict[str, str]]:
@@ -275,7 +267,7 @@ def download_zip(
     _with_retries(url, options, lambda: _fetch_range(url, partial, options, progress))
     final = out_dir / name
     os.replace(partial, final)
-    return Downloaded(name, None, final.stat().st_size, _file_sha256(final), resumed)
+    return Downloaded(name, None, final.stat().st_size, file_sha256(final), resumed)
 
 
 def _already_complete(
@@ -286,7 +278,7 @@ def _already_complete(
         path = out_dir / name
         if entry["location"] != location or entry["kind"] != kind or not path.is_file():
             continue
-        if path.stat().st_size == entry["size"] and _file_sha256(path) == entry["sha256"]:
+        if path.stat().st_size == entry["size"] and file_sha256(path) == entry["sha256"]:
             return Downloaded(name, entry["rows"], entry["size"], entry["sha256"], False, True)
     return None
 

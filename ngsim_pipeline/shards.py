@@ -144,7 +144,8 @@ def shard_schema(params: BuildParams) -> pa.Schema:
     return stp_schema(params) if params.task == "stp" else mtp_schema(params)
 
 
-def _file_sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes, read in 1 MiB blocks."""
     digest = hashlib.sha256()
     with path.open("rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -190,7 +191,7 @@ class _ShardSink:
         self._writer.close()
         self._writer = None
         name = self.files[-1].name
-        self.files[-1] = ShardFile(name, self._rows_in_file, _file_sha256(self.out_dir / name))
+        self.files[-1] = ShardFile(name, self._rows_in_file, file_sha256(self.out_dir / name))
         self._rows_in_file = 0
 
     def close(self) -> list[ShardFile]:
