@@ -56,9 +56,9 @@ def main(
         def progress(done: int, total: int) -> None:
             elapsed = bar.tasks[task].elapsed or 0.0
             rate = f"{done / elapsed:,.0f} steps/s" if elapsed > 0 else ""
-            bar.update(task, completed=done, total=total, rate=rate)
-            if done == total:
-                bar.update(task, description=f"{location}, then writing {fmt}", rate="")
+            # a recording's last step: the file is written next (or the next recording runs)
+            label = location if done < total else f"{location}, writing the {fmt} file"
+            bar.update(task, completed=done, total=total, rate=rate, description=label)
 
         summary = run(
             synthesize,
