@@ -11,6 +11,7 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from rich.table import Column
 
 progress_console = Console(stderr=True)
 LABEL_WIDTH = 32  # a progress label longer than this is cut, so the bars keep their place
@@ -29,7 +30,11 @@ def step_progress(enabled: bool = True) -> Progress:
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        TextColumn("{task.fields[detail]}"),
+        # a detail of fixed width, cut at its end, so the bar keeps its width and place
+        TextColumn(
+            "{task.fields[detail]}",
+            table_column=Column(width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
+        ),
         console=progress_console,
         disable=not enabled,
         transient=False,
