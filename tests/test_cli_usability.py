@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
@@ -65,6 +66,8 @@ def test_mtp_build_prints_its_own_funnel(input_csv, tmp_path: Path) -> None:  # 
     for label, key in (("ego frames (", "ego_frames"), ("ego slots that are targets", "targets")):
         (line,) = [x for x in result.output.splitlines() if label in x]
         assert line.split("│")[-2].strip() == f"{counts[key]:,}"
+    meta = pq.read_schema(tmp_path / "m" / "shards" / "part-00000.parquet").metadata
+    assert meta[b"ngsim.task"] == b"mtp" and meta[b"ngsim.units"] == b"ft"
 
 
 def test_a_vehicle_split_far_from_the_asked_share_is_noted(input_csv, tmp_path: Path) -> None:  # noqa: F811
