@@ -41,10 +41,13 @@ def main(
         list[Path],
         typer.Argument(
             help="NGSIM files or folders (txt, csv, combined; .gz, .zip), or a database"
-            " written by `ngsim ingest`."
+            " written by `ngsim ingest`.",
+            readable=False,  # the library names an unreadable path in its one-line error
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Build folder to write.")],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Build folder to write.", readable=False)
+    ],
     task: Annotated[
         str, typer.Option(help="stp: single-trajectory (SPEC §3); mtp: multi-trajectory (§4).")
     ] = "stp",
@@ -82,10 +85,10 @@ def main(
     with user_errors():
         from ngsim_pipeline.build import build
         from ngsim_pipeline.errors import NgsimError
-        from ngsim_pipeline.params import PRESETS
+        from ngsim_pipeline.params import PRESETS, TASKS
 
-        if task not in ("stp", "mtp"):
-            raise NgsimError(f"--task expects stp or mtp, got {task!r}")
+        if task not in TASKS:
+            raise NgsimError(f"--task expects one of {', '.join(TASKS)}, got {task!r}")
         preset = preset or ("paper" if task == "stp" else "paper-mtp")
         if preset not in PRESETS:
             raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")

@@ -36,9 +36,12 @@ def main(
         typer.Argument(
             help="NGSIM files (.txt, .csv, combined CSV; plain, .gz or .zip) or folders.",
             show_default=False,
+            readable=False,  # the library names an unreadable path in its one-line error
         ),
     ],
-    db: Annotated[Path, typer.Option("--db", help="DuckDB database file to write.")],
+    db: Annotated[
+        Path, typer.Option("--db", help="DuckDB database file to write.", readable=False)
+    ],
     location: Annotated[
         str | None,
         typer.Option(

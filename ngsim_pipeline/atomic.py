@@ -5,12 +5,17 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import ctypes.util
+import errno
 import os
+import re
 import shutil
 from pathlib import Path
 
+from ngsim_pipeline.errors import NgsimError
+
 _PARTIAL = ".partial-"
-_RENAME_EXCHANGE = 2  # linux/fs.h
+_RENAME_NOREPLACE = 1  # linux/fs.h
+_RENAME_EXCHANGE = 2
 
 
 def partial_dir(target: Path) -> Path:
@@ -26,10 +31,30 @@ def partial_dir(target: Path) -> Path:
 
 def remove_stale_partials(target: Path) -> None:
     """Delete staging folders left by killed builds (their process is gone)."""
-    for leftover in target.parent.glob(f".{target.name}{_PARTIAL}*"):
-        pid = leftover.name.rsplit("-", 1)[-1]
-        if pid.isdigit() and not _process_alive(int(pid)):
-            shutil.rmtree(leftover, ignore_errors=True)
+    remove_dead_leftovers(
+        target.parent, re.compile(rf"\.{re.escape(target.name)}{_PARTIAL}(?P<pid>\d+)")
+    )
+
+
+def remove_dead_leftovers(folder: Path, pattern: re.Pattern[str]) -> None:
+    """Delete entries of `folder` whose name fully matches `pattern` and whose owner is dead.
+
+    The pattern's group `pid` is the process that made the entry; an entry of a process
+    that is still running (or whose pid cannot be read from the name) is left alone.
+    """
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:  # an unreadable folder: nothing of ours can be in it
+        return
+    for entry in entries:
+        match = pattern.fullmatch(entry.name)
+        if match is None or _process_alive(int(match["pid"])):
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
 
 
 def _process_alive(pid: int) -> bool:
@@ -44,27 +69,65 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap two paths in one step with renameat2(RENAME_EXCHANGE); False if unsupported."""
+def _renameat2(a: Path, b: Path, flags: int) -> int | None:
+    """renameat2(a, b, flags): 0, or the errno of its failure; None if unsupported."""
     libc_name = ctypes.util.find_library("c")
     if libc_name is None:
-        return False
+        return None
     libc = ctypes.CDLL(libc_name, use_errno=True)
     renameat2 = getattr(libc, "renameat2", None)
     if renameat2 is None:
-        return False
+        return None
     at_fdcwd = -100
-    result = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE)
-    return result == 0
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), flags) == 0:
+        return 0
+    code = ctypes.get_errno()
+    return None if code in (errno.ENOSYS, errno.EINVAL) else code
 
 
-def publish_dir(staged: Path, target: Path) -> None:
-    """Move a finished folder into place, replacing an existing one atomically."""
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one step with renameat2(RENAME_EXCHANGE); False if unsupported."""
+    return _renameat2(a, b, _RENAME_EXCHANGE) == 0
+
+
+def _create(staged: Path, target: Path) -> None:
+    """Rename `staged` to `target`, failing if `target` appeared meanwhile (even empty)."""
+    if target.is_dir() and not target.is_symlink():
+        with contextlib.suppress(OSError):  # an empty folder the user made: ours to fill
+            target.rmdir()
+    code = _renameat2(staged, target, _RENAME_NOREPLACE)
+    if code is None:  # no renameat2: rename fails onto a folder that is not empty
+        try:
+            os.rename(staged, target)
+            return
+        except OSError as exc:
+            code = exc.errno
+    if code in (errno.EEXIST, errno.ENOTEMPTY):
+        raise NgsimError(
+            f"{target} was created by another process while this build ran;"
+            " nothing was replaced (pass --force to replace it)"
+        )
+    if code:
+        raise OSError(code, os.strerror(code), str(target))
+
+
+def publish_dir(staged: Path, target: Path, *, replace: bool = True) -> None:
+    """Move a finished folder into place, replacing an existing one atomically.
+
+    With `replace=False` the target must not exist when the folder is moved (checked in
+    the same step as the move), so that two concurrent builds cannot both publish.
+    """
+    if not replace:
+        _create(staged, target)
+        return
     if not target.exists():
         os.rename(staged, target)
         return
     if _exchange(staged, target):
-        shutil.rmtree(staged)  # now holds the old build
+        if staged.is_symlink():  # the target was a link: it was swapped, not its folder
+            staged.unlink()
+        else:
+            shutil.rmtree(staged)  # now holds the old build
         return
     # No atomic exchange here: move the old build aside first; a kill in between
     # leaves it beside the target, named .NAME.old-PID, for the user to restore.

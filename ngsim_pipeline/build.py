@@ -13,6 +13,7 @@ import duckdb
 from ngsim_pipeline import __version__
 from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
 from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.guards import refuse_output_among_inputs
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
@@ -36,8 +37,11 @@ def is_duckdb_file(path: Path) -> bool:
     """True for a DuckDB database file (such as one `ngsim ingest` wrote)."""
     if not path.is_file():
         return False
-    with path.open("rb") as handle:
-        head = handle.read(12)
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(12)
+    except OSError:  # unreadable: reading it as NGSIM input names the problem
+        return False
     return head[8:12] == _DUCKDB_MAGIC
 
 
@@ -46,7 +50,9 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
     try:
         source = duckdb.connect(str(db_path), read_only=True)
     except duckdb.Error as exc:
-        raise NgsimError(f"{db_path}: cannot open as a DuckDB database: {exc}") from exc
+        raise NgsimError(
+            f"{db_path}: cannot open as a DuckDB database: {_first_line(exc)}"
+        ) from None
     try:
         tables = {row[0] for row in source.execute("show tables").fetchall()}
         missing = {"tracks", "ingest_report"} - tables
@@ -55,20 +61,30 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
                 f"{db_path}: not a database written by `ngsim ingest`"
                 f" (missing tables: {', '.join(sorted(missing))})"
             )
-        for table in ("tracks", "ingest_report"):
-            data = source.sql(f"select * from {table}").to_arrow_table()
-            con.register("ingested_table", data)
-            con.execute(f"create table {table} as select * from ingested_table")
-            con.unregister("ingested_table")
+        data = {
+            t: source.sql(f"select * from {t}").to_arrow_table()
+            for t in ("tracks", "ingest_report")
+        }
         inputs: list[dict[str, Any]] = []
         if "ingest_files" in tables:
             for name, size, sha256, shape in source.execute(
                 "select name, size, sha256, shape from ingest_files order by name"
             ).fetchall():
                 inputs.append({"name": name, "size": size, "sha256": sha256, "shape": shape})
-        return inputs
+    except duckdb.Error as exc:  # a damaged file (truncated, failed checksum) fails on read
+        raise NgsimError(f"{db_path}: damaged DuckDB database: {_first_line(exc)}") from None
     finally:
         source.close()
+    for table, rows in data.items():
+        con.register("ingested_table", rows)
+        con.execute(f"create table {table} as select * from ingested_table")
+        con.unregister("ingested_table")
+    return inputs
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def load_input(
@@ -121,10 +137,18 @@ def build(
     out_dir = Path(out_dir)
     if not inputs:
         raise NgsimError("no input given: name NGSIM files, folders or an ingested database")
+    refuse_output_among_inputs(out_dir, inputs, "--out")
     _check_target(out_dir, force)
     if location is not None:
         params = params.replace(combined_locations=(location.lower(),))
-    staged = partial_dir(out_dir)
+    # A link to a build: replace the folder it points to, and keep the link.
+    target = out_dir.resolve() if out_dir.is_symlink() else out_dir
+    try:
+        staged = partial_dir(target)
+    except OSError as exc:
+        raise NgsimError(
+            f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
+        ) from None
     try:
         con = duckdb.connect(str(staged / INSPECT_DB_NAME))
         try:
@@ -162,7 +186,7 @@ def build(
         finally:
             con.close()
         _fsync_tree(staged)
-        publish_dir(staged, out_dir)
+        publish_dir(staged, target, replace=force)
     except BaseException:
         discard(staged)
         raise

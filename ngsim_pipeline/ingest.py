@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tempfile
 import threading
 import time
@@ -23,8 +24,10 @@ import duckdb
 import polars as pl
 from rich.progress import Progress
 
+from ngsim_pipeline.atomic import remove_dead_leftovers
 from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError, NgsimError
+from ngsim_pipeline.guards import refuse_output_among_inputs
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
 from ngsim_pipeline.sources.readers import RAW, create_staging, insert
@@ -40,6 +43,7 @@ TRACKS = "tracks"
 REPORT = "ingest_report"
 FILES = "ingest_files"  # written by `ingest` only: one row per InputFile
 _TEMP_TABLES = (RAW, "_ingest_recordings", "_ingest_drop")
+_SCRATCH = re.compile(r"ngsim-ingest-(?P<pid>\d+)-\w+")
 
 REPORT_SCHEMA = {
     "segment": pl.Utf8,
@@ -108,14 +112,14 @@ def _plan(
     shaped: list[tuple[Candidate, Shape]] = []
     for cand in candidates:
         try:
-            shape = detect(cand.path, cand.name)
+            shape = detect(cand.path, cand.shown)
         except NotNgsim as exc:
             if cand.in_container:
                 skipped.append(f"{cand.name} ({exc})")
                 continue
-            raise InputError(cand.name, f"not an NGSIM file: {exc}") from None
+            raise InputError(cand.shown, f"not an NGSIM file: {exc}") from None
         except OSError as exc:
-            raise InputError(cand.name, f"cannot be read ({exc.strerror or exc})") from None
+            raise InputError(cand.shown, f"cannot be read ({exc.strerror or exc})") from None
         shaped.append((cand, shape))
     # NGSIM's zips hold each segment twice, as .txt and .csv: read the original text only.
     texts = {_stem_key(c.name): c.name for c, s in shaped if s.kind == "txt" and c.in_container}
@@ -422,8 +426,10 @@ def load_tracks(
     if not inputs:
         raise NgsimError("no input given: name NGSIM files or folders")
     location = normalise_location(location) if location is not None else None
+    # Extracted zip members of killed runs (the folder name holds the pid that made it).
+    remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
     with (
-        tempfile.TemporaryDirectory(prefix="ngsim-ingest-") as scratch,
+        tempfile.TemporaryDirectory(prefix=f"ngsim-ingest-{os.getpid()}-") as scratch,
         ThreadPoolExecutor(max_workers=1) as hasher,
     ):
         planned, skipped = _plan(expand(inputs, Path(scratch)), location, segment)
@@ -442,7 +448,7 @@ def load_tracks(
                         lambda idx=idx, item=item: insert(
                             con,
                             item.cand.path,
-                            item.cand.name,
+                            item.cand.shown,
                             item.shape,
                             idx,
                             item.segment,
@@ -533,12 +539,21 @@ def ingest(
         raise NgsimError(f"--db {db} is a folder, expected a database file name")
     if not db.parent.exists():
         raise NgsimError(f"--db {db}: folder {db.parent} does not exist")
+    refuse_output_among_inputs(db, inputs, "--db")
+    # Temp databases (and their WAL, spill folder) of killed ingests into the same --db.
+    remove_dead_leftovers(
+        db.parent, re.compile(rf"\.{re.escape(db.name)}\.(?P<pid>\d+)\.tmp(\.wal|\.tmp)?")
+    )
     tmp = db.with_name(f".{db.name}.{os.getpid()}.tmp")
     leftovers = (tmp, tmp.with_name(tmp.name + ".wal"))
     for path in leftovers:
         path.unlink(missing_ok=True)
     try:
-        con = duckdb.connect(str(tmp))
+        try:
+            con = duckdb.connect(str(tmp))
+        except duckdb.Error as exc:
+            reason = str(exc).strip().splitlines()[0]
+            raise NgsimError(f"--db {db}: cannot write in folder {db.parent} ({reason})") from None
         try:
             result = load_tracks(con, inputs, location=location, segment=segment, progress=progress)
             # The files read, so that a build from this database can name them in its manifest.

@@ -14,6 +14,16 @@ from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.sql_files import pipeline_relations
 
+# An inspection reads the build's tables and nothing else: no file is read or written
+# (copy, export, read_csv, attach), no extension installed or loaded, and no query can
+# turn these settings back on.
+LOCKED_DOWN = (
+    ("enable_external_access", False),
+    ("autoload_known_extensions", False),
+    ("autoinstall_known_extensions", False),
+    ("lock_configuration", True),
+)
+
 
 class Build:
     """A finished build, opened read-only: its manifest, parameters and relations.
@@ -31,7 +41,11 @@ class Build:
         if not db_path.is_file():
             raise NgsimError(f"{self.build_dir}: the build has no {INSPECT_DB_NAME} to query")
         self.manifest: dict[str, Any] = read_manifest(self.build_dir)
-        self.con = duckdb.connect(str(db_path), read_only=True)
+        try:
+            self.con = duckdb.connect(str(db_path), read_only=True, config=dict(LOCKED_DOWN))
+        except duckdb.Error as exc:
+            reason = str(exc).strip().splitlines()[0]
+            raise NgsimError(f"{db_path}: cannot open the build's database ({reason})") from None
 
     @property
     def params(self) -> BuildParams:
@@ -55,10 +69,15 @@ class Build:
 
     def sql(self, query: str, parameters: dict[str, Any] | None = None) -> pl.DataFrame:
         """Run a read-only query (values bound as `$name` parameters) and return polars."""
+        if not query.strip():
+            raise NgsimError("the query is empty: give a SQL statement, e.g. 'show tables'")
         try:
-            return self.con.sql(query, params=parameters or None).pl()
+            result = self.con.sql(query, params=parameters or None)
+            # A statement without a result (e.g. `pragma`, `set`) gives no rows.
+            return pl.DataFrame() if result is None else result.pl()
         except duckdb.Error as exc:
-            raise NgsimError(f"query failed: {exc}") from exc
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise NgsimError(f"query failed: {reason}") from None
 
     def close(self) -> None:
         """Close the database connection."""

@@ -9,6 +9,7 @@ from typing import Any
 
 import duckdb
 
+from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import ShardFile, shard_schema
 
@@ -165,4 +166,13 @@ def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
 
 def read_manifest(build_dir: Path) -> dict[str, Any]:
     """Load a build's manifest.json."""
-    return json.loads((build_dir / MANIFEST_NAME).read_text(encoding="utf-8"))
+    path = build_dir / MANIFEST_NAME
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise NgsimError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise NgsimError(f"{path}: not valid JSON, the build is damaged ({exc})") from None
+    if not isinstance(manifest, dict) or "params" not in manifest:
+        raise NgsimError(f"{path}: not an ngsim build manifest (no params)")
+    return manifest

@@ -7,8 +7,17 @@ The field names are the ``$names`` bound into ``sql/``: a test checks that every
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
+
+from ngsim_pipeline.sources.segments import LOCATIONS
+
+# Every task the pipeline builds; a new task is added here (and gets its preset below).
+TASKS = ("stp", "mtp")
+SPLITS = ("random", "vehicle")
+_INT32_MAX = 2**31 - 1
+_COUNT_MAX = 2**53  # a sample count, exact in the DOUBLE that holds val_size
 
 
 @dataclass(frozen=True)
@@ -66,26 +75,7 @@ class BuildParams:
         return dataclasses.replace(self, **changes)
 
     def __post_init__(self) -> None:
-        from ngsim_pipeline.errors import NgsimError
-
-        if self.task not in ("stp", "mtp"):
-            raise NgsimError(f"task must be 'stp' or 'mtp', got {self.task!r}")
-        if self.mtp_frame_step < 1 or self.mtp_min_targets < 1 or self.mtp_max_surrounding < 0:
-            raise NgsimError(
-                "mtp_frame_step and mtp_min_targets must be >= 1, mtp_max_surrounding >= 0"
-            )
-        if self.split not in ("random", "vehicle"):
-            raise NgsimError(f"split must be 'random' or 'vehicle', got {self.split!r}")
-        if self.history_frames % self.history_step_frames:
-            raise NgsimError("history_frames must be a multiple of history_step_frames")
-        if self.future_frames % self.future_step_frames:
-            raise NgsimError("future_frames must be a multiple of future_step_frames")
-        for name in ("val_size", "test_size"):
-            size = getattr(self, name)
-            if size < 0 or (size >= 1 and size != int(size)):
-                raise NgsimError(f"{name} must be a fraction below 1 or a whole count, got {size}")
-        if self.lc_local_y_min_ft > self.lc_local_y_max_ft:
-            raise NgsimError("lc_local_y_min_ft must be <= lc_local_y_max_ft")
+        check_params(self)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> BuildParams:
@@ -130,9 +120,102 @@ class BuildParams:
         return dict(sorted(out.items()))
 
 
+# Allowed range (lowest, highest; None: unbounded) of every numeric field. Numbers must be
+# finite; integers stay within INTEGER, since the SQL does frame arithmetic on them.
+RANGES: dict[str, tuple[float | None, float | None]] = {
+    "max_lane_id": (1, _INT32_MAX),
+    "required_lane_changes": (1, _INT32_MAX),
+    "min_track_length_ft": (0.0, None),
+    "lc_local_y_min_ft": (None, None),
+    "lc_local_y_max_ft": (None, None),
+    "lateral_window_frames": (1, _INT32_MAX),
+    "min_lateral_move_ft": (0.0, None),
+    "candidate_half_window_frames": (1, _INT32_MAX),
+    "history_frames": (1, _INT32_MAX),
+    "future_frames": (1, _INT32_MAX),
+    "history_step_frames": (1, _INT32_MAX),
+    "future_step_frames": (1, _INT32_MAX),
+    "mtp_frame_step": (1, _INT32_MAX),
+    "mtp_min_targets": (1, _INT32_MAX),
+    "mtp_max_surrounding": (0, _INT32_MAX),
+    "val_size": (0.0, _COUNT_MAX),
+    "test_size": (0.0, _COUNT_MAX),
+    "seed": (0, _INT32_MAX),
+    "fallback_val_fraction": (0.0, 1.0),
+}
+# Text fields with a fixed set of values.
+CHOICES: dict[str, tuple[str, ...]] = {"task": TASKS, "split": SPLITS}
+
+
+def _number_problem(name: str, value: Any) -> str | None:
+    """Why a numeric field's value is out of its range, or None."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"{name} must be a number, got {value!r}"
+    if not math.isfinite(value):
+        return f"{name} must be a finite number, got {value}"
+    low, high = RANGES.get(name, (None, None))
+    if low is not None and value < low:
+        return f"{name} must be >= {low:g}, got {value:g}"
+    if high is not None and value > high:
+        return f"{name} must be <= {high:g}, got {value:g}"
+    return None
+
+
+def params_problems(params: BuildParams) -> list[str]:
+    """Every rule the parameters break, as messages (empty when they are valid)."""
+    problems = []
+    for field in dataclasses.fields(params):
+        value = getattr(params, field.name)
+        if field.name in CHOICES and value not in CHOICES[field.name]:
+            known = ", ".join(CHOICES[field.name])
+            problems.append(f"{field.name} must be one of {known}, got {value!r}")
+        elif isinstance(field.default, (int, float)) and not isinstance(field.default, bool):
+            problem = _number_problem(field.name, value)
+            if problem is None and isinstance(field.default, int) and value != int(value):
+                problem = f"{field.name} must be a whole number, got {value}"
+            if problem:
+                problems.append(problem)
+    unknown = [loc for loc in params.combined_locations if loc not in LOCATIONS]
+    if not params.combined_locations or unknown:
+        problems.append(
+            f"combined_locations must name sites among {', '.join(LOCATIONS)},"
+            f" got {','.join(params.combined_locations) or 'none'}"
+        )
+    if problems:  # the rules below compare fields that are already numbers in range
+        return problems
+    p = params
+    if p.history_step_frames > p.history_frames or p.history_frames % p.history_step_frames:
+        problems.append("history_frames must be a multiple of history_step_frames")
+    if p.future_step_frames > p.future_frames or p.future_frames % p.future_step_frames:
+        problems.append("future_frames must be a multiple of future_step_frames")
+    for name in ("val_size", "test_size"):
+        size = getattr(p, name)
+        if size >= 1 and size != int(size):
+            problems.append(f"{name} must be a fraction below 1 or a whole count, got {size}")
+    if p.lc_local_y_min_ft > p.lc_local_y_max_ft:
+        problems.append("lc_local_y_min_ft must be <= lc_local_y_max_ft")
+    return problems
+
+
+def check_params(params: BuildParams) -> None:
+    """Raise NgsimError naming the first rule the parameters break (before any work)."""
+    from ngsim_pipeline.errors import NgsimError
+
+    problems = params_problems(params)
+    if problems:
+        raise NgsimError(f"invalid parameter: {problems[0]}")
+
+
 PAPER_PRESET = BuildParams()
 # The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
 PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
 PRESETS: dict[str, BuildParams] = {"paper": PAPER_PRESET, "paper-mtp": PAPER_MTP_PRESET}
 
-__all__ = ["BuildParams", "PAPER_MTP_PRESET", "PAPER_PRESET", "PRESETS"]
+__all__ = [
+    "BuildParams",
+    "PAPER_MTP_PRESET",
+    "PAPER_PRESET",
+    "PRESETS",
+    "TASKS",
+    "check_params",
+]

@@ -24,6 +24,8 @@ TEXT_FIELDS = len(COLUMNS)
 SNIFF_BYTES = 64 * 1024
 GZIP_MAGIC = b"\x1f\x8b"
 ZIP_MAGIC = b"PK\x03\x04"
+EMPTY_ZIP_MAGIC = b"PK\x05\x06"  # an archive with no members: only its end record
+UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
 _BOM = "\ufeff"
 
 
@@ -53,7 +55,19 @@ def canonical_name(header_name: str) -> str:
 def is_zip(path: Path) -> bool:
     """True when the file starts like a zip archive."""
     with path.open("rb") as fh:
-        return fh.read(4) == ZIP_MAGIC
+        return fh.read(4) in (ZIP_MAGIC, EMPTY_ZIP_MAGIC)
+
+
+def _utf16(raw: bytes) -> str | None:
+    """The text of UTF-16 bytes (with a byte-order mark, or ASCII with every other byte 0)."""
+    if raw[:2] in UTF16_BOMS:
+        return raw.decode("utf-16", errors="replace")
+    sample = raw[:4096]
+    if len(sample) >= 8:
+        for zeros, encoding in ((sample[1::2], "utf-16-le"), (sample[0::2], "utf-16-be")):
+            if zeros.count(0) == len(zeros):
+                return sample.decode(encoding, errors="replace")
+    return None
 
 
 def _head(path: Path, name: str) -> tuple[str, str]:
@@ -70,8 +84,24 @@ def _head(path: Path, name: str) -> tuple[str, str]:
                 raw = fh.read(SNIFF_BYTES)
     except (OSError, EOFError, zlib.error) as exc:
         raise InputError(name, f"not a readable gzip file ({exc})") from None
+    wide = _utf16(raw)
+    if wide is not None:
+        _refuse_utf16(wide, name)
     text = raw.decode("utf-8", errors="replace")
     return text.removeprefix(_BOM), compression
+
+
+def _refuse_utf16(text: str, name: str) -> None:
+    """UTF-16 holding NGSIM rows stops the run (InputError); other UTF-16 text is no NGSIM."""
+    problem = "the file is UTF-16 text, expected UTF-8: re-save it as UTF-8"
+    line = _first_line(text.removeprefix(_BOM)) or ""
+    tokens = line.split()
+    looks_ngsim = "vehicle_id" in line.lower() or (
+        len(tokens) == TEXT_FIELDS and all(_is_number(t) for t in tokens)
+    )
+    if looks_ngsim:
+        raise InputError(name, problem)
+    raise NotNgsim(problem)
 
 
 def _first_line(text: str) -> str | None:

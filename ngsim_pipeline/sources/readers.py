@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import gzip
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -128,15 +129,32 @@ def insert(
     except duckdb.Error as exc:
         message = _first_line(str(exc)).replace(f": {path}", "").replace(str(path), name)
         raise InputError(name, f"could not be read: {message}") from None
-    if shape.kind != "txt":
-        _raise_rejected(con, name, shape)
-    added = con.execute(f"select count(*) from {RAW}").fetchone()[0] - before
-    if added == 0:
-        raise InputError(
-            name, "no data rows" + (" after the header" if shape.kind != "txt" else "")
-        )
-    _raise_bad(con, path, name, shape, before)
+    try:
+        if shape.kind != "txt":
+            _raise_rejected(con, path, name, shape)
+        added = con.execute(f"select count(*) from {RAW}").fetchone()[0] - before
+        if added == 0:
+            raise InputError(
+                name, "no data rows" + (" after the header" if shape.kind != "txt" else "")
+            )
+        _raise_bad(con, path, name, shape, before)
+    except InputError:
+        # DuckDB's gzip reader does not check the data: a damaged stream reads as bad rows.
+        if shape.compression == "gzip" and (damage := gzip_damage(path)) is not None:
+            raise InputError(name, f"damaged gzip data ({damage})") from None
+        raise
     return added
+
+
+def gzip_damage(path: Path) -> str | None:
+    """What is wrong with a gzip file's stream (bad data, checksum, early end), or None."""
+    try:
+        with gzip.open(path, "rb") as fh:
+            while fh.read(1 << 22):
+                pass
+    except (OSError, EOFError, zlib.error) as exc:
+        return str(exc)
+    return None
 
 
 def _first_line(message: str) -> str:
@@ -149,10 +167,10 @@ def _display_column(shape: Shape, canon: str) -> str:
     return shape.header[shape.mapping.index(canon)]
 
 
-def _raise_rejected(con: duckdb.DuckDBPyConnection, name: str, shape: Shape) -> None:
+def _raise_rejected(con: duckdb.DuckDBPyConnection, path: Path, name: str, shape: Shape) -> None:
     row = con.execute(
         """
-        select line, column_idx, error_type, csv_line, error_message
+        select line_byte_position, column_idx, error_type, csv_line, error_message
         from reject_errors
         where scan_id = (select max(scan_id) from reject_scans)
         order by line
@@ -161,7 +179,9 @@ def _raise_rejected(con: duckdb.DuckDBPyConnection, name: str, shape: Shape) -> 
     ).fetchone()
     if row is None:
         return
-    line, column_idx, error_type, csv_line, message = row
+    line_start, column_idx, error_type, csv_line, message = row
+    # DuckDB counts records, not lines (a quoted field may hold a line break): count them here.
+    line = line_at_byte(path, shape, int(line_start))
     fields = next(csv.reader([(csv_line or "").strip("\r\n")]), [])
     header_col = (
         shape.header[column_idx - 1] if column_idx and column_idx <= len(shape.header) else None
@@ -193,6 +213,8 @@ def _checks(shape: Shape) -> list[tuple[str, str, str]]:
             out.append((col, "range", f"abs({ref}) > {_LIMITS[INTEGER_COLUMNS[col]]}"))
             if col in NON_NEGATIVE:
                 out.append((col, "negative", f"{ref} < 0"))
+            if col == "vehicle_id":  # 0 means "no vehicle" in preceding, following, slots
+                out.append((col, "zero", f"{ref} = 0"))
         else:
             out.append((col, "finite", f"not isfinite({ref})"))
     if shape.kind == "combined":
@@ -245,6 +267,7 @@ def _raise_bad(
         if col in INTEGER_COLUMNS
         else "",
         "negative": f"expected a non-negative id, got {value!r}",
+        "zero": f"expected a vehicle id >= 1, got {value!r} (0 means no vehicle)",
         "finite": f"expected a finite number, got {value!r}",
         "location": f"expected one of {', '.join(LOCATIONS)}, got {value!r}",
     }
@@ -257,11 +280,57 @@ def _lines(path: Path, shape: Shape) -> Iterator[bytes]:
         yield from fh
 
 
+def line_at_byte(path: Path, shape: Shape, offset: int) -> int:
+    """1-based number of the physical line that starts at byte ``offset`` (decompressed)."""
+    ended = 0  # lines that end at or before the offset (DuckDB may point just past a start)
+    read = 0
+    for raw in _lines(path, shape):
+        read += len(raw)
+        if read > offset:
+            break
+        ended += 1
+    return ended + 1
+
+
+def _csv_record(path: Path, shape: Shape, index: int) -> tuple[int, str, bool]:
+    """Like ``physical_line`` for a CSV, whose quoted fields may hold line breaks."""
+    numbered = (
+        (n, raw.decode("utf-8", errors="replace"))
+        for n, raw in enumerate(_lines(path, shape), start=1)
+    )
+    consumed: list[tuple[int, str]] = []
+
+    def feed() -> Iterator[str]:
+        for number, text in numbered:
+            consumed.append((number, text))
+            yield text
+
+    reader = csv.reader(feed())
+    seen = -2  # the header is record -1
+    found: tuple[int, str] | None = None
+    for record in reader:
+        lines, consumed[:] = list(consumed), []
+        if not record:  # an empty line: the reader skips it too
+            continue
+        if found is not None:
+            return (*found, False)
+        seen += 1
+        if seen == index:
+            text = "".join(t for _, t in lines).removeprefix("\ufeff").rstrip("\r\n")
+            found = (lines[0][0], text)
+    if found is None:  # cannot happen unless the file changed while being read
+        return (0, "", True)
+    return (*found, True)
+
+
 def physical_line(path: Path, shape: Shape, index: int) -> tuple[int, str, bool]:
     """1-based line number and text of data row ``index`` (0-based), and whether it is last.
 
-    Mirrors what the readers skip: the header line, and blank lines.
+    Mirrors what the readers skip: the header line, and blank lines. A CSV row is a
+    record, which starts on the line returned and may span several.
     """
+    if shape.kind != "txt":
+        return _csv_record(path, shape, index)
     seen = -1
     found: tuple[int, str] | None = None
     for number, raw in enumerate(_lines(path, shape), start=1):
