@@ -93,6 +93,10 @@ def main(
         if preset not in PRESETS:
             raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
         overrides = _parse_overrides(set_ or [])
+        if "task" in overrides:
+            raise NgsimError(
+                f"--set task={overrides['task']}: the task is chosen with --task (and its preset)"
+            )
         for name, value in (
             ("split", split),
             ("val_size", val_size),
