@@ -30,7 +30,7 @@ from ngsim_pipeline.errors import InputError, NgsimError
 from ngsim_pipeline.guards import refuse_output_among_inputs
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
-from ngsim_pipeline.sources.readers import RAW, create_staging, insert
+from ngsim_pipeline.sources.readers import RAW, create_staging, gzip_damage, insert
 from ngsim_pipeline.sources.segments import (
     Recording,
     name_recordings,
@@ -95,6 +95,16 @@ def _sha256(path: Path) -> str:
         while chunk := fh.read(1 << 22):
             digest.update(chunk)
     return digest.hexdigest()
+
+
+def _checked_sha256(item: _Planned) -> str:
+    """The file's hash; for a gzip file, also its stream checked (DuckDB does not check it)."""
+    digest = _sha256(item.cand.path)
+    if item.shape.compression == "gzip":
+        damage = gzip_damage(item.cand.path)
+        if damage is not None:
+            raise InputError(item.cand.shown, f"damaged gzip data ({damage})")
+    return digest
 
 
 def _stem_key(name: str) -> tuple[str, str]:
@@ -434,7 +444,7 @@ def load_tracks(
     ):
         planned, skipped = _plan(expand(inputs, Path(scratch)), location, segment)
         # Hashing runs beside DuckDB's read (hashlib lets go of the GIL).
-        hashes: list[Future[str]] = [hasher.submit(_sha256, p.cand.path) for p in planned]
+        hashes: list[Future[str]] = [hasher.submit(_checked_sha256, p) for p in planned]
         try:
             with _progress_display(progress) as bar:
                 fast = _in_final_order(planned)

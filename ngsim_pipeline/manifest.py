@@ -160,7 +160,9 @@ def build_manifest(
 def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
     """Write manifest.json with sorted keys and a trailing newline."""
     path = out_dir / MANIFEST_NAME
-    path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    # allow_nan=False: a NaN or infinity would make the file invalid JSON; fail instead.
+    text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
     return path
 
 

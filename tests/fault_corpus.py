@@ -133,6 +133,17 @@ def _damaged_gz_in_zip(tmp: Path) -> Path:
     return path
 
 
+def _gz_with_wrong_checksum(tmp: Path) -> Path:
+    """Data that decompresses fine, but not to what was compressed (its CRC-32 differs)."""
+    rows = make_rows(40, 40)  # more than the first 64 KiB, which are read to tell the shape
+    text = OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in rows)
+    data = bytearray(gzip.compress(text.encode(), mtime=0))
+    data[-8] ^= 0xFF  # the trailer's CRC-32
+    path = tmp / f"{STEM}.csv.gz"
+    path.write_bytes(bytes(data))
+    return path
+
+
 def _empty_zip(tmp: Path) -> Path:
     path = tmp / "US-101-LosAngeles-CA.zip"
     zipfile.ZipFile(path, "w").close()
@@ -265,6 +276,11 @@ FAULTS: tuple[Fault, ...] = (
         "damaged gzip inside a zip",
         _damaged_gz_in_zip,
         rf"zip:US-101/{STEM}.csv.gz: damaged gzip data",
+    ),
+    _input_fault(
+        "gzip with a wrong checksum",
+        _gz_with_wrong_checksum,
+        rf"{STEM}.csv.gz: damaged gzip data \(CRC check failed",
     ),
     _input_fault("empty zip", _empty_zip, r"CA.zip: the zip archive is empty"),
     _input_fault("utf-16", _utf16, rf"{STEM}.csv: the file is UTF-16 text.*re-save it as UTF-8"),
