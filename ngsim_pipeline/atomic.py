@@ -121,8 +121,13 @@ def publish_dir(staged: Path, target: Path, *, replace: bool = True) -> None:
         _create(staged, target)
         return
     if not target.exists():
-        os.rename(staged, target)
-        return
+        try:
+            os.rename(staged, target)
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                raise
+            # Another build published meanwhile: --force replaces it, as below.
     if _exchange(staged, target):
         if staged.is_symlink():  # the target was a link: it was swapped, not its folder
             staged.unlink()

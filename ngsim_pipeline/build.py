@@ -12,8 +12,8 @@ import duckdb
 
 from ngsim_pipeline import __version__
 from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
-from ngsim_pipeline.errors import NgsimError
-from ngsim_pipeline.guards import refuse_output_among_inputs
+from ngsim_pipeline.errors import NgsimError, first_line
+from ngsim_pipeline.guards import check_paths
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
@@ -51,7 +51,7 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
         source = duckdb.connect(str(db_path), read_only=True)
     except duckdb.Error as exc:
         raise NgsimError(
-            f"{db_path}: cannot open as a DuckDB database: {_first_line(exc)}"
+            f"{db_path}: cannot open as a DuckDB database: {first_line(exc)}"
         ) from None
     try:
         tables = {row[0] for row in source.execute("show tables").fetchall()}
@@ -72,7 +72,7 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
             ).fetchall():
                 inputs.append({"name": name, "size": size, "sha256": sha256, "shape": shape})
     except duckdb.Error as exc:  # a damaged file (truncated, failed checksum) fails on read
-        raise NgsimError(f"{db_path}: damaged DuckDB database: {_first_line(exc)}") from None
+        raise NgsimError(f"{db_path}: damaged DuckDB database: {first_line(exc)}") from None
     finally:
         source.close()
     for table, rows in data.items():
@@ -80,11 +80,6 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
         con.execute(f"create table {table} as select * from ingested_table")
         con.unregister("ingested_table")
     return inputs
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def load_input(
@@ -112,7 +107,11 @@ def _check_target(out_dir: Path, force: bool) -> None:
         return
     if not out_dir.is_dir():
         raise NgsimError(f"{out_dir} exists and is not a folder")
-    if not any(out_dir.iterdir()):
+    try:
+        empty = not any(out_dir.iterdir())
+    except OSError as exc:
+        raise NgsimError(f"--out {out_dir}: cannot be read ({exc.strerror or exc})") from None
+    if empty:
         return
     if not (out_dir / MANIFEST_NAME).exists():
         raise NgsimError(
@@ -137,7 +136,7 @@ def build(
     out_dir = Path(out_dir)
     if not inputs:
         raise NgsimError("no input given: name NGSIM files, folders or an ingested database")
-    refuse_output_among_inputs(out_dir, inputs, "--out")
+    check_paths(out_dir, inputs, "--out")
     _check_target(out_dir, force)
     if location is not None:
         params = params.replace(combined_locations=(location.lower(),))

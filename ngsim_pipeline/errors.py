@@ -26,3 +26,9 @@ class InputError(NgsimError):
         if column is not None:
             where += f", column {column}"
         super().__init__(f"{where}: {problem}")
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (DuckDB's messages span several lines)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

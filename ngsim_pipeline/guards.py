@@ -1,4 +1,4 @@
-"""Checks on output paths, made before any work starts, so that no input is overwritten."""
+"""Checks on the paths of a run, made before any work starts, so that no input is overwritten."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.errors import InputError, NgsimError
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -19,8 +19,26 @@ def _same(a: Path, b: Path) -> bool:
         return False
 
 
-def refuse_output_among_inputs(output: Path, inputs: Sequence[str | Path], flag: str) -> None:
-    """NgsimError if `output` is one of the inputs, or a folder holding one of them."""
+def _stat(path: Path) -> os.stat_result | None:
+    """`os.stat` of a path, None if it does not exist; OSError if it cannot be looked at."""
+    try:
+        return path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+
+
+def check_paths(output: Path, inputs: Sequence[str | Path], flag: str) -> None:
+    """Refuse an output that is one of the inputs (or holds one), and paths that cannot be
+    looked at (in a folder without the right to read it)."""
+    for given in inputs:
+        try:
+            _stat(Path(given))
+        except OSError as exc:
+            raise InputError(str(given), f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        _stat(output)
+    except OSError as exc:
+        raise NgsimError(f"{flag} {output}: cannot be looked at ({exc.strerror or exc})") from None
     for given in inputs:
         path = Path(given)
         if _same(output, path):

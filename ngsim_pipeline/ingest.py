@@ -26,8 +26,8 @@ from rich.progress import Progress
 
 from ngsim_pipeline.atomic import remove_dead_leftovers
 from ngsim_pipeline.columns import COLUMNS
-from ngsim_pipeline.errors import InputError, NgsimError
-from ngsim_pipeline.guards import refuse_output_among_inputs
+from ngsim_pipeline.errors import InputError, NgsimError, first_line
+from ngsim_pipeline.guards import check_paths
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
 from ngsim_pipeline.sources.readers import RAW, create_staging, gzip_damage, insert
@@ -545,11 +545,11 @@ def ingest(
     The file also holds ``ingest_files`` (name, size, sha256, shape of each file read).
     """
     db = Path(db)
+    check_paths(db, inputs, "--db")
     if db.is_dir():
         raise NgsimError(f"--db {db} is a folder, expected a database file name")
     if not db.parent.exists():
         raise NgsimError(f"--db {db}: folder {db.parent} does not exist")
-    refuse_output_among_inputs(db, inputs, "--db")
     # Temp databases (and their WAL, spill folder) of killed ingests into the same --db.
     remove_dead_leftovers(
         db.parent, re.compile(rf"\.{re.escape(db.name)}\.(?P<pid>\d+)\.tmp(\.wal|\.tmp)?")
@@ -562,8 +562,9 @@ def ingest(
         try:
             con = duckdb.connect(str(tmp))
         except duckdb.Error as exc:
-            reason = str(exc).strip().splitlines()[0]
-            raise NgsimError(f"--db {db}: cannot write in folder {db.parent} ({reason})") from None
+            raise NgsimError(
+                f"--db {db}: cannot write in folder {db.parent} ({first_line(exc)})"
+            ) from None
         try:
             result = load_tracks(con, inputs, location=location, segment=segment, progress=progress)
             # The files read, so that a build from this database can name them in its manifest.

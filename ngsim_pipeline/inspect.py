@@ -9,7 +9,7 @@ import duckdb
 import polars as pl
 
 from ngsim_pipeline.build import INSPECT_DB_NAME
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.errors import NgsimError, first_line
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.sql_files import pipeline_relations
@@ -44,8 +44,9 @@ class Build:
         try:
             self.con = duckdb.connect(str(db_path), read_only=True, config=dict(LOCKED_DOWN))
         except duckdb.Error as exc:
-            reason = str(exc).strip().splitlines()[0]
-            raise NgsimError(f"{db_path}: cannot open the build's database ({reason})") from None
+            raise NgsimError(
+                f"{db_path}: cannot open the build's database ({first_line(exc)})"
+            ) from None
 
     @property
     def params(self) -> BuildParams:
@@ -76,8 +77,7 @@ class Build:
             # A statement without a result (e.g. `pragma`, `set`) gives no rows.
             return pl.DataFrame() if result is None else result.pl()
         except duckdb.Error as exc:
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise NgsimError(f"query failed: {reason}") from None
+            raise NgsimError(f"query failed: {first_line(exc)}") from None
 
     def close(self) -> None:
         """Close the database connection."""

@@ -91,6 +91,12 @@ def _unreadable_file_named(tmp: Path) -> Path:
     return path
 
 
+def _file_in_unreadable_folder_named(tmp: Path) -> Path:
+    path = _txt(tmp / "locked", make_rows(2, 3))
+    (tmp / "locked").chmod(0)
+    return path
+
+
 def _fifo(tmp: Path) -> Path:
     path = tmp / f"{STEM}.txt"
     os.mkfifo(path)
@@ -221,6 +227,23 @@ def _output_in_read_only_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]
     }
 
 
+def _output_in_unreadable_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    locked = tmp / "locked"
+    locked.mkdir()
+    locked.chmod(0)
+    return {
+        "ingest": [str(goods.raw), "--db", str(locked / "x.duckdb")],
+        "build": [str(goods.raw), "--out", str(locked / "b")],
+    }
+
+
+def _unreadable_out_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    out = tmp / "b"
+    out.mkdir()
+    out.chmod(0)
+    return {"build": [str(goods.raw), "--out", str(out), "--force"]}
+
+
 def _sql(query: str):
     """`ngsim sql` on the good build; `{build}` and `{tmp}` in the query name folders."""
 
@@ -263,6 +286,12 @@ FAULTS: tuple[Fault, ...] = (
         "unreadable file named directly",
         _unreadable_file_named,
         rf"{STEM}.txt: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    _input_fault(
+        "file in an unreadable folder named directly",
+        _file_in_unreadable_folder_named,
+        rf"locked/{STEM}.txt: cannot be read \(Permission denied\)",
         unprivileged=True,
     ),
     _input_fault("fifo", _fifo, rf"{STEM}.txt: not a regular file or folder"),
@@ -312,6 +341,20 @@ FAULTS: tuple[Fault, ...] = (
         ("ingest", "build"),
         _output_in_read_only_folder,
         r"cannot write in (folder )?\S*locked \(.*Permission denied",
+        unprivileged=True,
+    ),
+    Fault(
+        "output in an unreadable folder",
+        ("ingest", "build"),
+        _output_in_unreadable_folder,
+        r"locked/(x.duckdb|b): cannot be looked at \(Permission denied\)",
+        unprivileged=True,
+    ),
+    Fault(
+        "unreadable --out folder",
+        ("build",),
+        _unreadable_out_folder,
+        r"--out \S+/b: cannot be read \(Permission denied\)",
         unprivileged=True,
     ),
     Fault(
