@@ -79,9 +79,11 @@ def _db_content(db: Path) -> tuple:
 def _check_build(out: Path, manifest: bytes) -> None:
     assert (out / "manifest.json").read_bytes() == manifest  # same input: same bytes
     shards = json.loads(manifest)["shards"]
+    # By base name: the shards lie in the build folder or in its `shards/` sub-folder.
+    on_disk = {p.name: p for p in out.rglob("part-*.parquet")}
+    assert sorted(on_disk) == sorted(Path(s["name"]).name for s in shards)
     for shard in shards:
-        assert pl.read_parquet(out / shard["name"]).height == shard["rows"]
-    assert sorted(p.name for p in out.glob("part-*")) == [s["name"] for s in shards]
+        assert pl.read_parquet(on_disk[Path(shard["name"]).name]).height == shard["rows"]
 
 
 @pytest.mark.slow
