@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tempfile
 import threading
 import time
@@ -23,12 +24,14 @@ import duckdb
 import polars as pl
 from rich.progress import Progress
 
+from ngsim_pipeline.atomic import remove_dead_leftovers
 from ngsim_pipeline.columns import COLUMNS
-from ngsim_pipeline.errors import InputError, NgsimError
+from ngsim_pipeline.errors import InputError, NgsimError, first_line
+from ngsim_pipeline.guards import check_paths
 from ngsim_pipeline.progress import short_label
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
-from ngsim_pipeline.sources.readers import RAW, create_staging, insert
+from ngsim_pipeline.sources.readers import RAW, create_staging, gzip_damage, insert
 from ngsim_pipeline.sources.segments import (
     Recording,
     name_recordings,
@@ -41,6 +44,7 @@ TRACKS = "tracks"
 REPORT = "ingest_report"
 FILES = "ingest_files"  # written by `ingest` only: one row per InputFile
 _TEMP_TABLES = (RAW, "_ingest_recordings", "_ingest_drop")
+_SCRATCH = re.compile(r"ngsim-ingest-(?P<pid>\d+)-\w+")
 
 REPORT_SCHEMA = {
     "segment": pl.Utf8,
@@ -94,6 +98,16 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _checked_sha256(item: _Planned) -> str:
+    """The file's hash; for a gzip file, also its stream checked (DuckDB does not check it)."""
+    digest = _sha256(item.cand.path)
+    if item.shape.compression == "gzip":
+        damage = gzip_damage(item.cand.path)
+        if damage is not None:
+            raise InputError(item.cand.shown, f"damaged gzip data ({damage})")
+    return digest
+
+
 def _stem_key(name: str) -> tuple[str, str]:
     """(folder, stem) of a file name, to pair a per-segment `.txt` with its `.csv` twin."""
     path = PurePosixPath(name.replace(":", "/"))
@@ -109,14 +123,14 @@ def _plan(
     shaped: list[tuple[Candidate, Shape]] = []
     for cand in candidates:
         try:
-            shape = detect(cand.path, cand.name)
+            shape = detect(cand.path, cand.shown)
         except NotNgsim as exc:
             if cand.in_container:
                 skipped.append(f"{cand.name} ({exc})")
                 continue
-            raise InputError(cand.name, f"not an NGSIM file: {exc}") from None
+            raise InputError(cand.shown, f"not an NGSIM file: {exc}") from None
         except OSError as exc:
-            raise InputError(cand.name, f"cannot be read ({exc.strerror or exc})") from None
+            raise InputError(cand.shown, f"cannot be read ({exc.strerror or exc})") from None
         shaped.append((cand, shape))
     # NGSIM's zips hold each segment twice, as .txt and .csv: read the original text only.
     texts = {_stem_key(c.name): c.name for c, s in shaped if s.kind == "txt" and c.in_container}
@@ -423,13 +437,15 @@ def load_tracks(
     if not inputs:
         raise NgsimError("no input given: name NGSIM files or folders")
     location = normalise_location(location) if location is not None else None
+    # Extracted zip members of killed runs (the folder name holds the pid that made it).
+    remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
     with (
-        tempfile.TemporaryDirectory(prefix="ngsim-ingest-") as scratch,
+        tempfile.TemporaryDirectory(prefix=f"ngsim-ingest-{os.getpid()}-") as scratch,
         ThreadPoolExecutor(max_workers=1) as hasher,
     ):
         planned, skipped = _plan(expand(inputs, Path(scratch)), location, segment)
         # Hashing runs beside DuckDB's read (hashlib lets go of the GIL).
-        hashes: list[Future[str]] = [hasher.submit(_sha256, p.cand.path) for p in planned]
+        hashes: list[Future[str]] = [hasher.submit(_checked_sha256, p) for p in planned]
         try:
             with _progress_display(progress) as bar:
                 fast = _in_final_order(planned)
@@ -443,7 +459,7 @@ def load_tracks(
                         lambda idx=idx, item=item: insert(
                             con,
                             item.cand.path,
-                            item.cand.name,
+                            item.cand.shown,
                             item.shape,
                             idx,
                             item.segment,
@@ -530,16 +546,26 @@ def ingest(
     The file also holds ``ingest_files`` (name, size, sha256, shape of each file read).
     """
     db = Path(db)
+    check_paths(db, inputs, "--db")
     if db.is_dir():
         raise NgsimError(f"--db {db} is a folder, expected a database file name")
     if not db.parent.exists():
         raise NgsimError(f"--db {db}: folder {db.parent} does not exist")
+    # Temp databases (and their WAL, spill folder) of killed ingests into the same --db.
+    remove_dead_leftovers(
+        db.parent, re.compile(rf"\.{re.escape(db.name)}\.(?P<pid>\d+)\.tmp(\.wal|\.tmp)?")
+    )
     tmp = db.with_name(f".{db.name}.{os.getpid()}.tmp")
     leftovers = (tmp, tmp.with_name(tmp.name + ".wal"))
     for path in leftovers:
         path.unlink(missing_ok=True)
     try:
-        con = duckdb.connect(str(tmp))
+        try:
+            con = duckdb.connect(str(tmp))
+        except duckdb.Error as exc:
+            raise NgsimError(
+                f"--db {db}: cannot write in folder {db.parent} ({first_line(exc)})"
+            ) from None
         try:
             result = load_tracks(con, inputs, location=location, segment=segment, progress=progress)
             # The files read, so that a build from this database can name them in its manifest.

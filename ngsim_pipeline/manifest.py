@@ -9,6 +9,7 @@ from typing import Any
 
 import duckdb
 
+from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import SCHEMA_VERSION, ShardFile, params_fingerprint, shard_schema
 
@@ -159,10 +160,21 @@ def build_manifest(
 def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
     """Write manifest.json with sorted keys and a trailing newline."""
     path = out_dir / MANIFEST_NAME
-    path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    # allow_nan=False: a NaN or infinity would make the file invalid JSON; fail instead.
+    text = json.dumps(manifest, indent=2, sort_keys=True, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
     return path
 
 
 def read_manifest(build_dir: Path) -> dict[str, Any]:
     """Load a build's manifest.json."""
-    return json.loads((build_dir / MANIFEST_NAME).read_text(encoding="utf-8"))
+    path = build_dir / MANIFEST_NAME
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise NgsimError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise NgsimError(f"{path}: not valid JSON, the build is damaged ({exc})") from None
+    if not isinstance(manifest, dict) or "params" not in manifest:
+        raise NgsimError(f"{path}: not an ngsim build manifest (no params)")
+    return manifest
