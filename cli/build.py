@@ -35,6 +35,26 @@ def _funnel_caption(p: dict) -> str:
     )
 
 
+def _read_from(manifest: dict) -> dict[str, str]:
+    """segment -> which twin it was read from: `.txt` / `.csv`, or `combined CSV`."""
+    names = {"txt": ".txt", "csv": ".csv", "combined": "combined CSV"}
+    return {
+        s["segment"]: names.get(s["source_shape"], s["source_shape"]) for s in manifest["segments"]
+    }
+
+
+def _print_findings(manifest: dict) -> None:
+    """The traps ingest found in the built segments, each saying what it means."""
+    from ngsim_pipeline.sources.integrity import integrity_warnings
+
+    p = manifest["params"]
+    built = [s for s in manifest["segments"] if s["is_built"]]
+    for line in integrity_warnings(
+        built, row_limit=p["spreadsheet_row_limit"], max_gap_frames=p["reused_id_max_gap_frames"]
+    ):
+        console.print(f"[yellow]warning:[/] {line}", highlight=False)
+
+
 @app.command("build")
 def main(
     inputs: Annotated[
@@ -75,6 +95,13 @@ def main(
         list[str] | None,
         typer.Option("--set", help="Override one rule: NAME=VALUE (see `ngsim_pipeline.params`)."),
     ] = None,
+    twin: Annotated[
+        str,
+        typer.Option(
+            help="Which twin of each segment in NGSIM's zips to read: txt (complete) or csv"
+            " (the US-101 CSVs stop at 1,048,575 rows, a spreadsheet's limit: the paper's input)."
+        ),
+    ] = "txt",
     force: Annotated[bool, typer.Option(help="Replace an existing build in --out.")] = False,
     quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
 ) -> None:
@@ -107,21 +134,32 @@ def main(
             segment=segment,
             force=force,
             progress=not quiet,
+            twin=twin,
         )
     manifest = result.manifest
+    _print_findings(manifest)
     table = Table(
         title="Target funnel: vehicles still selected after each criterion",
         caption=_funnel_caption(manifest["params"]),
     )
     table.add_column("segment", no_wrap=True)
+    table.add_column("read from")
     for column in ("vehicles", "T1", "T2", "T3", "T4", "T5"):
         table.add_column(column, justify="right")
+    source = _read_from(manifest)
     for seg, counts in manifest["funnel"].items():
-        table.add_row(seg, *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")))
+        table.add_row(
+            seg,
+            source.get(seg, ""),
+            *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")),
+        )
     console.print(table)
     if manifest["task"] == "stp":
         for seg, counts in manifest["funnel"].items():
-            console.print(f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets")
+            console.print(
+                f"{seg} (from {source.get(seg, '?')}): {counts['T5']:,} of"
+                f" {counts['vehicles']:,} vehicles are targets"
+            )
     counts = manifest["counts"]
     if manifest["task"] == "mtp":
         console.print(

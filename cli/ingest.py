@@ -51,11 +51,29 @@ def main(
         typer.Option(help="Segment name of a single per-segment file, e.g. us-101/0750am-0805am."),
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show progress while reading.")] = True,
+    twin: Annotated[
+        str,
+        typer.Option(
+            help="Which twin of each segment in NGSIM's zips to read: txt (complete) or csv"
+            " (cut at a spreadsheet's row limit in the US-101 zip)."
+        ),
+    ] = "txt",
 ) -> None:
     """Read NGSIM trajectories into table `tracks` (and `ingest_report`) of a DuckDB file."""
-    result = run(ingest, inputs, db, location=location, segment=segment, progress=progress)
+    from ngsim_pipeline.params import PAPER_PRESET
+    from ngsim_pipeline.sources.integrity import integrity_warnings
+
+    result = run(
+        ingest, inputs, db, location=location, segment=segment, progress=progress, twin=twin
+    )
     for name in result.skipped:
         err_console.print(f"skipped {name}", highlight=False)
+    for line in integrity_warnings(
+        result.report.iter_rows(named=True),
+        row_limit=PAPER_PRESET.spreadsheet_row_limit,
+        max_gap_frames=PAPER_PRESET.reused_id_max_gap_frames,
+    ):
+        err_console.print(f"[yellow]warning:[/] {line}", highlight=False)
     console.print("ingest report (table ingest_report):", highlight=False)
     for line in _summary(result):
         console.print("  " + line, highlight=False, soft_wrap=True)

@@ -18,6 +18,7 @@ from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
 from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
@@ -41,8 +42,10 @@ def is_duckdb_file(path: Path) -> bool:
     return head[8:12] == _DUCKDB_MAGIC
 
 
-def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[str, Any]]:
-    """Take `tracks` and `ingest_report` from a database that `ngsim ingest` wrote."""
+def _copy_ingested(
+    con: duckdb.DuckDBPyConnection, db_path: Path, params: BuildParams = PAPER_PRESET
+) -> list[dict[str, Any]]:
+    """Take `tracks` and `ingest_report` (and `id_runs`) from a database `ngsim ingest` wrote."""
     try:
         source = duckdb.connect(str(db_path), read_only=True)
     except duckdb.Error as exc:
@@ -55,7 +58,10 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
                 f"{db_path}: not a database written by `ngsim ingest`"
                 f" (missing tables: {', '.join(sorted(missing))})"
             )
-        for table in ("tracks", "ingest_report"):
+        _check_ingest_settings(source, db_path, params)
+        for table in ("tracks", "ingest_report", RUNS):
+            if table not in tables:  # id_runs: absent from databases of older versions
+                continue
             data = source.sql(f"select * from {table}").to_arrow_table()
             con.register("ingested_table", data)
             con.execute(f"create table {table} as select * from ingested_table")
@@ -71,6 +77,28 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
         source.close()
 
 
+def _check_ingest_settings(
+    source: duckdb.DuckDBPyConnection, db_path: Path, params: BuildParams
+) -> None:
+    """The reused-id settings act at ingest: an ingested database must have used the build's."""
+    columns = {row[0] for row in source.execute("describe ingest_report").fetchall()}
+    for name in ("reused_id_max_gap_frames", "split_reused_ids"):
+        wanted = getattr(params, name)
+        used = (
+            {
+                row[0]
+                for row in source.execute(f"select distinct {name} from ingest_report").fetchall()
+            }
+            if name in columns
+            else {getattr(PAPER_PRESET, name)}
+        )
+        if used != {wanted}:
+            raise NgsimError(
+                f"{db_path}: ingested with {name}={', '.join(map(str, sorted(used)))}, but this"
+                f" build asks for {wanted}; it acts at ingest: build from the NGSIM files instead"
+            )
+
+
 def load_input(
     con: duckdb.DuckDBPyConnection,
     inputs: Sequence[str | Path],
@@ -78,14 +106,24 @@ def load_input(
     location: str | None,
     segment: str | None,
     progress: bool,
+    twin: str = "txt",
+    params: BuildParams = PAPER_PRESET,
 ) -> list[dict[str, Any]]:
     """Fill `tracks` and `ingest_report` from NGSIM files or an ingested database."""
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and is_duckdb_file(paths[0]):
-        return _copy_ingested(con, paths[0])
+        return _copy_ingested(con, paths[0], params)
     from ngsim_pipeline.ingest import load_tracks
 
-    result = load_tracks(con, paths, location=location, segment=segment, progress=progress)
+    result = load_tracks(
+        con,
+        paths,
+        location=location,
+        segment=segment,
+        progress=progress,
+        twin=twin,
+        params=params,
+    )
     return [
         {"name": f.name, "size": f.size, "sha256": f.sha256, "shape": f.shape} for f in result.files
     ]
@@ -116,8 +154,13 @@ def build(
     segment: str | None = None,
     force: bool = False,
     progress: bool = True,
+    twin: str = "txt",
 ) -> BuildResult:
-    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically."""
+    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically.
+
+    ``twin`` picks which of a zip's twins of each segment is read: ``txt`` (complete) or
+    ``csv`` (cut at a spreadsheet's row limit in the US-101 zip: the paper's input).
+    """
     out_dir = Path(out_dir)
     if not inputs:
         raise NgsimError("no input given: name NGSIM files, folders or an ingested database")
@@ -129,7 +172,13 @@ def build(
         con = duckdb.connect(str(staged / INSPECT_DB_NAME))
         try:
             input_files = load_input(
-                con, inputs, location=location, segment=segment, progress=progress
+                con,
+                inputs,
+                location=location,
+                segment=segment,
+                progress=progress,
+                twin=twin,
+                params=params,
             )
             relations = materialised_relations(params.task)
             with step_progress(progress) as bar:

@@ -25,8 +25,10 @@ from rich.progress import Progress
 
 from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError, NgsimError
+from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.sources.archives import Candidate, expand
 from ngsim_pipeline.sources.detect import NotNgsim, Shape, detect
+from ngsim_pipeline.sources.integrity import find_runs, segment_findings, split_reused_ids
 from ngsim_pipeline.sources.readers import RAW, create_staging, insert
 from ngsim_pipeline.sources.segments import (
     Recording,
@@ -55,7 +57,14 @@ REPORT_SCHEMA = {
     "duplicate_rows_dropped": pl.Int64,
     "conflicting_rows": pl.Int64,
     "conflicting_keys": pl.Int64,
+    # the traps of the shipped files (sources/integrity.py), and the settings they used
+    "truncated_at_row_limit": pl.Boolean,
+    "vehicles_cut": pl.List(pl.Int32),
+    "ids_with_gaps": pl.Int64,
+    "reused_id_max_gap_frames": pl.Int32,
+    "split_reused_ids": pl.Boolean,
 }
+TWINS = ("txt", "csv")
 
 
 @dataclass(frozen=True)
@@ -101,9 +110,12 @@ def _stem_key(name: str) -> tuple[str, str]:
 
 
 def _plan(
-    candidates: list[Candidate], location: str | None, segment: str | None
+    candidates: list[Candidate], location: str | None, segment: str | None, twin: str = "txt"
 ) -> tuple[list[_Planned], list[str]]:
-    """Shape and segment of every candidate; what is skipped, and why."""
+    """Shape and segment of every candidate; what is skipped, and why.
+
+    Of a segment's two twins inside a container, only the ``twin`` one is read.
+    """
     skipped: list[str] = []
     shaped: list[tuple[Candidate, Shape]] = []
     for cand in candidates:
@@ -117,13 +129,17 @@ def _plan(
         except OSError as exc:
             raise InputError(cand.name, f"cannot be read ({exc.strerror or exc})") from None
         shaped.append((cand, shape))
-    # NGSIM's zips hold each segment twice, as .txt and .csv: read the original text only.
-    texts = {_stem_key(c.name): c.name for c, s in shaped if s.kind == "txt" and c.in_container}
+    # NGSIM's zips hold each segment twice, as .txt and .csv: read one of them (the complete
+    # original text by default; the CSVs are cut at a spreadsheet's row limit).
+    if twin not in TWINS:
+        raise NgsimError(f"--twin expects txt or csv, got {twin!r}")
+    other = "csv" if twin == "txt" else "txt"
+    chosen = {_stem_key(c.name): c.name for c, s in shaped if s.kind == twin and c.in_container}
     kept: list[tuple[Candidate, Shape]] = []
     for cand, shape in shaped:
-        twin = texts.get(_stem_key(cand.name)) if shape.kind == "csv" else None
-        if twin is not None and cand.in_container:
-            skipped.append(f"{cand.name} (twin of {twin}, which is read)")
+        read = chosen.get(_stem_key(cand.name)) if shape.kind == other else None
+        if read is not None and cand.in_container:
+            skipped.append(f"{cand.name} (twin of {read}, which is read)")
         else:
             kept.append((cand, shape))
     if not kept:
@@ -378,6 +394,8 @@ def _report(
     shapes: dict[str, str],
     read: dict[str, tuple[int, list[int]]],
     faults: dict[str, tuple[int, int, int]],
+    findings: dict[str, dict],
+    params: BuildParams,
 ) -> pl.DataFrame:
     stats = con.execute(
         f"""
@@ -405,6 +423,9 @@ def _report(
                 "duplicate_rows_dropped": dup,
                 "conflicting_rows": conf,
                 "conflicting_keys": keys,
+                **findings[seg],
+                "reused_id_max_gap_frames": params.reused_id_max_gap_frames,
+                "split_reused_ids": params.split_reused_ids,
             }
         )
     return pl.DataFrame(rows, schema=REPORT_SCHEMA)
@@ -417,8 +438,14 @@ def load_tracks(
     location: str | None = None,
     segment: str | None = None,
     progress: bool = True,
+    twin: str = "txt",
+    params: BuildParams = PAPER_PRESET,
 ) -> IngestResult:
-    """Create tables `tracks` and `ingest_report` in an open connection."""
+    """Create tables `tracks`, `ingest_report` and `id_runs` in an open connection.
+
+    ``twin`` picks which of a zip's twins (.txt or .csv) of a segment is read; ``params``
+    gives the ingest's checks (spreadsheet row limit, reused ids) and whether to split ids.
+    """
     if not inputs:
         raise NgsimError("no input given: name NGSIM files or folders")
     location = normalise_location(location) if location is not None else None
@@ -426,7 +453,7 @@ def load_tracks(
         tempfile.TemporaryDirectory(prefix="ngsim-ingest-") as scratch,
         ThreadPoolExecutor(max_workers=1) as hasher,
     ):
-        planned, skipped = _plan(expand(inputs, Path(scratch)), location, segment)
+        planned, skipped = _plan(expand(inputs, Path(scratch)), location, segment, twin)
         # Hashing runs beside DuckDB's read (hashlib lets go of the GIL).
         hashes: list[Future[str]] = [hasher.submit(_sha256, p.cand.path) for p in planned]
         try:
@@ -434,8 +461,9 @@ def load_tracks(
                 fast = _in_final_order(planned)
                 # Rows that may already be in final order are staged where tracks will live.
                 create_staging(con, temporary=not fast)
+                rows_in_file: dict[int, int] = {}
                 for idx, item in enumerate(planned):
-                    _run_polled(
+                    rows_in_file[idx] = _run_polled(
                         con,
                         bar,
                         item.cand.name,
@@ -456,7 +484,7 @@ def load_tracks(
                     con,
                     bar,
                     "segments, faults, order",
-                    lambda: _finish(con, planned, recordings, shapes, fast),
+                    lambda: _finish(con, planned, recordings, shapes, fast, rows_in_file, params),
                 )
         finally:
             for table in _TEMP_TABLES:
@@ -474,6 +502,8 @@ def _finish(
     recordings: dict[tuple[str, int], str],
     shapes: dict[str, str],
     fast: bool,
+    rows_in_file: dict[int, int],
+    params: BuildParams,
 ) -> pl.DataFrame:
     """Replace ``tracks`` and ``ingest_report`` in one transaction (the old ones survive errors)."""
     con.execute("begin transaction")
@@ -489,9 +519,26 @@ def _finish(
             ).fetchall()
         }
         faults = _drop_faults(con, ord_col, may_repeat=repeats or not in_order)
+        find_runs(
+            con,
+            TRACKS,
+            input_order=ord_col if ord_col == "_ord" else None,
+            ordered_files=[i for i, p in enumerate(planned) if p.segment is not None],
+            max_gap_frames=params.reused_id_max_gap_frames,
+        )
+        findings = segment_findings(
+            con,
+            TRACKS,
+            rows_in_file,
+            {seg: ids for seg, (_, ids) in read.items()},
+            params.spreadsheet_row_limit,
+        )
         for col in ("_ord", "_file_idx") if ord_col == "_ord" else ("_file_idx",):
             con.execute(f"alter table {TRACKS} drop column {col}")
-        report = _report(con, [p.cand.name for p in planned], shapes, read, faults)
+        if params.split_reused_ids:
+            split_reused_ids(con, TRACKS)
+        names = [p.cand.name for p in planned]
+        report = _report(con, names, shapes, read, faults, findings, params)
         _store_report(con, report)
         con.execute("commit")
     except BaseException:
@@ -506,6 +553,7 @@ _SQL_TYPES = {
     pl.Int32: "INTEGER",
     pl.List(pl.Utf8): "VARCHAR[]",
     pl.List(pl.Int32): "INTEGER[]",
+    pl.Boolean: "BOOLEAN",
 }
 
 
@@ -523,10 +571,13 @@ def ingest(
     location: str | None = None,
     segment: str | None = None,
     progress: bool = True,
+    twin: str = "txt",
+    params: BuildParams = PAPER_PRESET,
 ) -> IngestResult:
     """Write a DuckDB file with tracks + ingest_report, atomically (temp file, then os.replace).
 
-    The file also holds ``ingest_files`` (name, size, sha256, shape of each file read).
+    The file also holds ``ingest_files`` (name, size, sha256, shape of each file read) and
+    ``id_runs`` (see ``load_tracks``).
     """
     db = Path(db)
     if db.is_dir():
@@ -540,7 +591,15 @@ def ingest(
     try:
         con = duckdb.connect(str(tmp))
         try:
-            result = load_tracks(con, inputs, location=location, segment=segment, progress=progress)
+            result = load_tracks(
+                con,
+                inputs,
+                location=location,
+                segment=segment,
+                progress=progress,
+                twin=twin,
+                params=params,
+            )
             # The files read, so that a build from this database can name them in its manifest.
             con.execute(
                 f"create table {FILES} (name VARCHAR, size BIGINT, sha256 VARCHAR, shape VARCHAR)"

@@ -11,6 +11,7 @@ import duckdb
 
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import ShardFile, shard_schema
+from ngsim_pipeline.sources.integrity import RUNS
 
 SCHEMA_VERSION = 1
 MANIFEST_NAME = "manifest.json"
@@ -48,6 +49,47 @@ def _ingest_faults(con: duckdb.DuckDBPyConnection) -> dict[str, int]:
             )
             faults[column] = int(total)
     return faults
+
+
+_FINDINGS = ("source_files", "truncated_at_row_limit", "vehicles_cut", "ids_with_gaps")
+
+
+def segment_findings_from(con: duckdb.DuckDBPyConnection) -> dict[str, dict[str, Any]]:
+    """segment -> the traps ingest found (sources/integrity.py) and the targets they touch.
+
+    ``targets_with_reused_ids``: the targets (ids as in ``tracks``) whose NGSIM id has more
+    than one run. A key is None where the ingested database predates the check.
+    """
+    present = {row[0] for row in _rows(con, "describe ingest_report")}
+    tables = {row[0] for row in _rows(con, "show tables")}
+    picked = ", ".join(c if c in present else f"null as {c}" for c in _FINDINGS)
+    findings = {
+        seg: dict(zip(_FINDINGS, values, strict=True))
+        for seg, *values in _rows(con, f"select segment, {picked} from ingest_report")
+    }
+    targets: dict[str, list[int]] = {}
+    if RUNS in tables:
+        for seg, ids in _rows(
+            con,
+            f"""
+            select t.segment, list_sort(list(t.vehicle_id))
+            from int_targets_selected as t
+            semi join (
+                select r.segment, r.track_id from {RUNS} as r
+                semi join (
+                    select segment, vehicle_id from {RUNS} where id_run > 1
+                ) as reused using (segment, vehicle_id)
+            ) as runs on t.segment = runs.segment and t.vehicle_id = runs.track_id
+            where t.is_target
+            group by t.segment
+            """,
+        ):
+            targets[seg] = [int(i) for i in ids]
+    for seg, found in findings.items():
+        if found["vehicles_cut"] is not None:
+            found["vehicles_cut"] = [int(i) for i in found["vehicles_cut"]]
+        found["targets_with_reused_ids"] = targets.get(seg, []) if RUNS in tables else None
+    return findings
 
 
 def _by_split(con: duckdb.DuckDBPyConnection) -> dict[str, int]:
@@ -132,8 +174,10 @@ def build_manifest(
     package_version: str,
 ) -> dict[str, Any]:
     """Everything a reader of the shards needs to know about how they were made."""
+    findings = segment_findings_from(con)
     segments = [
         {"segment": s, "location": loc, "source_shape": shape, "is_built": bool(built)}
+        | findings.get(s, {})
         for s, loc, shape, built in _rows(
             con,
             "select segment, location, source_shape, is_built from stg_segments order by 1",

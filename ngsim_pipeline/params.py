@@ -51,6 +51,11 @@ class BuildParams:
     # A requested count of half the samples or more falls back to the paper's share.
     fallback_val_fraction: float = 10000.0 / 63176.0
 
+    # ---------- traps of the shipped files, found at ingest (ngsim-facts §1e; README)
+    spreadsheet_row_limit: int = 1_048_575  # a file of exactly this many data rows was cut
+    reused_id_max_gap_frames: int = 10  # an id absent longer than this (1 s) starts a new run
+    split_reused_ids: bool = False  # each run of a reused id becomes a track of its own
+
     @property
     def history_points(self) -> int:
         """Number of down-sampled history points (16 for the paper)."""
@@ -86,6 +91,8 @@ class BuildParams:
                 raise NgsimError(f"{name} must be a fraction below 1 or a whole count, got {size}")
         if self.lc_local_y_min_ft > self.lc_local_y_max_ft:
             raise NgsimError("lc_local_y_min_ft must be <= lc_local_y_max_ft")
+        if self.spreadsheet_row_limit < 1 or self.reused_id_max_gap_frames < 1:
+            raise NgsimError("spreadsheet_row_limit and reused_id_max_gap_frames must be >= 1")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> BuildParams:
