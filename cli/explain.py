@@ -30,6 +30,15 @@ def main(
     colour = {"pass": "green", "fail": "red", "n/a": "dim"}
     for check in ex.criteria:
         console.print(f"  [{colour[check.verdict]}]{check.line()}[/]", highlight=False)
+    if len(ex.id_runs) > 1:
+        console.print(
+            f"  [yellow]id {ex.id_runs[0].track_id} has {len(ex.id_runs)} runs in {ex.segment}"
+            " (one id for several vehicles?):[/]"
+        )
+        for run in ex.id_runs:
+            console.print(f"    {run.line()}", highlight=False)
+    elif ex.id_runs:
+        console.print(f"  one run: {ex.id_runs[0].line()}", highlight=False)
     if ex.lane_change:
         console.print(f"  lane change: {ex.lane_change}")
     if ex.is_target:

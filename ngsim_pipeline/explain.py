@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ngsim_pipeline.errors import NgsimError
-from ngsim_pipeline.inspect import open_build
+from ngsim_pipeline.inspect import Build, open_build
+from ngsim_pipeline.sources.integrity import RUNS
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,33 @@ class CriterionCheck:
 
 
 @dataclass(frozen=True)
+class IdRun:
+    """One run of an NGSIM id (sources/integrity.py): its frames, rows and id in the build."""
+
+    id_run: int
+    track_id: int
+    first_frame: int
+    last_frame: int
+    n_rows: int
+    total_frames: int
+    starts_after: str  # "start", "gap" or "backward step"
+    step_frames: int | None  # frames from the previous run's last row (None for the first)
+
+    def line(self) -> str:
+        """e.g. `run 2 (after a gap of 37 frames): frames 900-1,400, 501 rows, ...`."""
+        how = ""
+        if self.starts_after == "gap":
+            how = f" (after a gap of {self.step_frames:,} frames)"
+        elif self.starts_after == "backward step":
+            how = " (after a step back in time in the file)"
+        return (
+            f"run {self.id_run}{how}: frames {self.first_frame:,}-{self.last_frame:,},"
+            f" {self.n_rows:,} rows, Total_Frames {self.total_frames:,},"
+            f" id {self.track_id} in this build"
+        )
+
+
+@dataclass(frozen=True)
 class VehicleExplanation:
     """Everything the build decided about one vehicle."""
 
@@ -42,6 +70,7 @@ class VehicleExplanation:
     samples: int
     rejected: dict[str, int]
     samples_by_split: dict[str, int]
+    id_runs: tuple[IdRun, ...] = ()  # the NGSIM id's runs; () where the build has no id_runs
 
     @property
     def is_target(self) -> bool:
@@ -137,6 +166,7 @@ def explain_vehicle(
             " where segment = $segment and target_id = $vehicle_id group by 1 order by 1",
             {"segment": v["segment"], "vehicle_id": vehicle_id},
         )
+        id_runs = _id_runs(built, v["segment"], vehicle_id)
     n_samples = by_outcome.pop("sample", 0)
     return VehicleExplanation(
         segment=v["segment"],
@@ -148,4 +178,18 @@ def explain_vehicle(
         samples=n_samples,
         rejected=by_outcome,
         samples_by_split=dict(zip(splits["split"].to_list(), splits["n"].to_list(), strict=True)),
+        id_runs=id_runs,
     )
+
+
+def _id_runs(built: Build, segment: str, track_id: int) -> tuple[IdRun, ...]:
+    """All runs of the NGSIM id behind ``track_id`` (itself one run of it when ids were split)."""
+    if RUNS not in {row[0] for row in built.con.execute("show tables").fetchall()}:
+        return ()
+    runs = built.sql(
+        f"select * exclude (segment, vehicle_id) from {RUNS} where segment = $segment"
+        f" and vehicle_id = (select vehicle_id from {RUNS} where segment = $segment"
+        " and track_id = $track_id limit 1) order by id_run",
+        {"segment": segment, "track_id": track_id},
+    )
+    return tuple(IdRun(**row) for row in runs.iter_rows(named=True))
