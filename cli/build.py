@@ -157,8 +157,8 @@ def main(
     if manifest["task"] == "stp":
         for seg, counts in manifest["funnel"].items():
             console.print(
-                f"{seg} (from {source.get(seg, '?')}): {counts['T5']:,} of"
-                f" {counts['vehicles']:,} vehicles are targets"
+                f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets"
+                f" (read from the {source.get(seg, '?')} file)"
             )
     counts = manifest["counts"]
     if manifest["task"] == "mtp":

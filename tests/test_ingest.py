@@ -261,7 +261,7 @@ def test_load_tracks_replaces_tables_in_an_open_connection(tmp_path: Path):
     load_tracks(con, [write_txt(tmp_path / "us101-0805-0820.txt", make_rows(2, 2))], progress=False)
     assert con.execute("select count(*), count(distinct segment) from tracks").fetchone() == (4, 1)
     tables = {t for (t,) in con.execute("select table_name from duckdb_tables()").fetchall()}
-    assert tables == {"tracks", "ingest_report"}
+    assert tables == {"tracks", "ingest_report", "id_runs"}
 
 
 def test_cli_ingest_prints_summary(tmp_path: Path):

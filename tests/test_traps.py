@@ -149,8 +149,8 @@ def test_twin_csv_and_twin_txt_read_different_files_and_give_different_funnels(
     assert (seg_csv["truncated_at_row_limit"], seg_csv["vehicles_cut"]) == (True, [3])
     assert [i["name"].rsplit(".", 1)[1] for i in from_csv["inputs"]] == ["csv"]
     # The funnel line names the twin; only the cut twin warns.
-    assert f"{SEGMENT} (from .txt): 0 of 4 vehicles are targets" in out_txt
-    assert f"{SEGMENT} (from .csv): 0 of 3 vehicles are targets" in out_csv
+    assert f"{SEGMENT}: 0 of 4 vehicles are targets (read from the .txt file)" in out_txt
+    assert f"{SEGMENT}: 0 of 3 vehicles are targets (read from the .csv file)" in out_csv
     assert "warning" not in out_txt
     flat = " ".join(out_csv.split())
     assert "holds exactly 25 data rows, a spreadsheet's row limit" in flat
