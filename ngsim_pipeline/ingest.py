@@ -41,7 +41,7 @@ T = TypeVar("T")
 TRACKS = "tracks"
 REPORT = "ingest_report"
 FILES = "ingest_files"  # written by `ingest` only: one row per InputFile
-_TEMP_TABLES = (RAW, "_ingest_recordings", "_ingest_drop")
+_TEMP_TABLES = (RAW, "_ingest_recordings", "_ingest_drop", "_ingest_totals")
 
 REPORT_SCHEMA = {
     "segment": pl.Utf8,
@@ -528,7 +528,6 @@ def _finish(
         )
         findings = segment_findings(
             con,
-            TRACKS,
             rows_in_file,
             {seg: ids for seg, (_, ids) in read.items()},
             params.spreadsheet_row_limit,

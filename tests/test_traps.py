@@ -172,6 +172,7 @@ def test_an_unknown_twin_is_an_error(twins_zip, tmp_path) -> None:
 #   frame order the two stretches touch, so only the file order shows the second vehicle.
 # Vehicle 9: frames 100-224, always behind 7 (preceding = 7): in 7's second run that is 1000007.
 # Vehicle 10: a target (stp_cases' lane changer, frames 1000-1200), seen again at 1500-1520.
+# Vehicle 11: frames 100-110 and 116-121, a hole of 6 frames (not more than 10): one run.
 
 
 def _reused_rows() -> list[dict]:
@@ -189,6 +190,7 @@ def _reused_rows() -> list[dict]:
         part(9, 100, 224, preceding=7),
         target,
         again,
+        track(11, [*range(100, 111), *range(116, 122)], local_x=6.0, local_y=50.0, lane_id=2),
     ]
     return [r for p in parts for r in p.to_dicts()]
 
@@ -219,9 +221,10 @@ def test_reused_ids_are_found_by_gap_and_by_backward_step(reused_csv) -> None:
         (9, 1, 9, 100, 224, 125, 125, "start", None),
         (10, 1, 10, 1000, 1200, 201, 201, "start", None),
         (10, 2, 10, 1500, 1520, 21, 21, "gap", 300),
+        (11, 1, 11, 100, 121, 17, 17, "start", None),
     ]
     # Off by default: tracks keeps one id per NGSIM id.
-    assert con.execute("select count(distinct vehicle_id) from tracks").fetchone()[0] == 4
+    assert con.execute("select count(distinct vehicle_id) from tracks").fetchone()[0] == 5
     # A longer allowed gap leaves only the backward step.
     _, row = _load(reused_csv, params=PAPER_PRESET.replace(reused_id_max_gap_frames=300))
     assert row["ids_with_gaps"] == 1
@@ -240,6 +243,7 @@ def test_split_reused_ids_gives_each_run_its_own_track(reused_csv) -> None:
         (8, 270, 299, 30),
         (9, 100, 224, 125),
         (10, 1000, 1200, 201),
+        (11, 100, 121, 17),
         (s + 7, 200, 224, 25),
         (s + 8, 300, 319, 20),
         (s + 10, 1500, 1520, 21),
@@ -251,7 +255,7 @@ def test_split_reused_ids_gives_each_run_its_own_track(reused_csv) -> None:
     assert {preceding[f] for f in range(100, 120)} == {7}
     assert {preceding[f] for f in range(120, 200)} == {7}  # 7 absent: left as the file says
     assert {preceding[f] for f in range(200, 225)} == {s + 7}
-    assert [r[2] for r in _runs(con)] == [7, s + 7, 8, s + 8, 9, 10, s + 10]
+    assert [r[2] for r in _runs(con)] == [7, s + 7, 8, s + 8, 9, 10, s + 10, 11]
     # Rows stay in key order, as the pipeline expects.
     keys = con.execute("select segment, vehicle_id, frame_id from tracks").fetchall()
     assert keys == sorted(keys)

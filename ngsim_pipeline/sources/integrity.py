@@ -46,36 +46,69 @@ def find_runs(
     ``input_order`` is the column holding the rows' order in their files, or None where the
     rows are in (vehicle, frame) order already (then no step can go backwards). Backward
     steps count only in ``ordered_files`` (file indexes in ``_file_idx``): the combined CSV
-    lists its rows in any order.
+    lists its rows in any order. Also leaves ``_ingest_totals`` (rows per vehicle and
+    ``Total_Frames`` value) for :func:`segment_findings`.
     """
-    if input_order is None:
-        blocks = (
-            f"select segment, vehicle_id, frame_id, total_frames, 0 as input_block from {tracks}"
-        )
-    else:
-        blocks = f"""
-        select segment, vehicle_id, frame_id, total_frames,
-            sum(steps_back::INTEGER) over (
-                partition by segment, vehicle_id order by ord
-                rows between unbounded preceding and current row
-            ) as input_block
-        from (
-            select segment, vehicle_id, frame_id, total_frames, {input_order} as ord,
-                coalesce(
-                    list_contains($ordered_files, _file_idx) and (
-                        frame_id < lag(frame_id) over by_input
-                        or global_time < lag(global_time) over by_input
-                    ),
-                    false
-                ) as steps_back
-            from {tracks}
-            window by_input as (partition by segment, vehicle_id order by {input_order})
-        )
+    con.execute(
+        f"""
+        create or replace temp table _ingest_totals as
+        select segment, vehicle_id, total_frames, count(*) as n_rows,
+            min(frame_id) as first_frame, max(frame_id) as last_frame
+        from {tracks} group by all
         """
+    )
+    # Only an id with a hole in its frames, or a step back in its file, can have two runs:
+    # the ordering windows run over those ids' rows alone (few, in NGSIM's files).
+    stepped_back = (
+        "select null::VARCHAR as segment, null::INTEGER as vehicle_id,"
+        " 0::BIGINT as ord, 0::BIGINT as input_block where false"
+    )
+    if input_order is not None and ordered_files:
+        stepped_back = f"""
+        select segment, vehicle_id, ord, input_block from (
+            select segment, vehicle_id, ord,
+                sum(steps_back::INTEGER) over (
+                    partition by segment, vehicle_id order by ord
+                    rows between unbounded preceding and current row
+                ) as input_block
+            from (
+                select segment, vehicle_id, {input_order} as ord,
+                    coalesce(
+                        frame_id < lag(frame_id) over by_input
+                        or global_time < lag(global_time) over by_input,
+                        false
+                    ) as steps_back
+                from {tracks}
+                where list_contains($ordered_files, _file_idx)
+                window by_input as (partition by segment, vehicle_id order by {input_order})
+            )
+        )
+        qualify max(input_block) over (partition by segment, vehicle_id) > 0
+        """
+    order = input_order or "frame_id"
     con.execute(
         f"""
         create or replace table {RUNS} as
-        with blocks as ({blocks}),
+        with vehicles as (
+            select segment, vehicle_id, sum(n_rows) as n_rows, min(first_frame) as first_frame,
+                max(last_frame) as last_frame, max(total_frames) as total_frames
+            from _ingest_totals group by all
+        ),
+        stepped_back as ({stepped_back}),
+        ragged as (
+            select segment, vehicle_id from vehicles
+            where last_frame - first_frame + 1 > n_rows
+            union
+            select distinct segment, vehicle_id from stepped_back
+        ),
+        blocks as (
+            select t.segment, t.vehicle_id, t.frame_id, t.total_frames,
+                coalesce(b.input_block, 0) as input_block
+            from (select *, {order} as ord from {tracks}) as t
+            semi join ragged using (segment, vehicle_id)
+            left join stepped_back as b
+                on t.segment = b.segment and t.vehicle_id = b.vehicle_id and t.ord = b.ord
+        ),
         stepped as (
             select *,
                 frame_id - lag(frame_id) over by_frame as step_frames,
@@ -99,24 +132,33 @@ def find_runs(
                     rows between unbounded preceding and current row
                 ) as id_run
             from marked
+        ),
+        ragged_runs as (
+            select
+                segment,
+                vehicle_id,
+                id_run::INTEGER as id_run,
+                min(frame_id) as first_frame,
+                max(frame_id) as last_frame,
+                count(*) as n_rows,
+                max(total_frames) as total_frames,
+                max(starts_after) as starts_after,
+                max(step_frames) filter (where starts_after is not null) as step_frames
+            from numbered
+            group by segment, vehicle_id, id_run
+        ),
+        whole_runs as (
+            select segment, vehicle_id, 1 as id_run, first_frame, last_frame, n_rows,
+                total_frames, 'start' as starts_after, null::INTEGER as step_frames
+            from vehicles anti join ragged using (segment, vehicle_id)
         )
-        select
-            segment,
-            vehicle_id,
-            id_run::INTEGER as id_run,
-            vehicle_id as track_id,
-            min(frame_id) as first_frame,
-            max(frame_id) as last_frame,
-            count(*) as n_rows,
-            max(total_frames) as total_frames,
-            max(starts_after) as starts_after,
-            max(step_frames) filter (where starts_after is not null) as step_frames
-        from numbered
-        group by segment, vehicle_id, id_run
+        select segment, vehicle_id, id_run, vehicle_id as track_id, first_frame, last_frame,
+            n_rows, total_frames, starts_after, step_frames
+        from (select * from ragged_runs union all select * from whole_runs)
         order by segment, vehicle_id, id_run
         """,
         {"ordered_files": ordered_files, "max_gap_frames": max_gap_frames}
-        if input_order is not None
+        if "$ordered_files" in stepped_back
         else {"max_gap_frames": max_gap_frames},
     )
 
@@ -167,12 +209,13 @@ def split_reused_ids(con: duckdb.DuckDBPyConnection, tracks: str) -> int:
 
 def segment_findings(
     con: duckdb.DuckDBPyConnection,
-    tracks: str,
     rows_in_file: Mapping[int, int],
     files_of_segment: Mapping[str, list[int]],
     row_limit: int,
 ) -> dict[str, dict[str, Any]]:
     """Per segment: ``truncated_at_row_limit``, ``vehicles_cut`` (ids), ``ids_with_gaps``.
+
+    Runs after :func:`find_runs`, whose ``_ingest_totals`` it reads (and drops).
 
     A segment is truncated when a file it comes from holds exactly ``row_limit`` data rows.
     A vehicle is cut when the rows that carry one ``Total_Frames`` value are not that many
@@ -180,17 +223,11 @@ def segment_findings(
     """
     cut = dict(
         con.execute(
-            f"""
-            select segment, list_sort(list(distinct vehicle_id))
-            from (
-                select segment, vehicle_id, total_frames, count(*) as n
-                from {tracks} group by all
-            )
-            where n <> total_frames
-            group by segment
-            """
+            "select segment, list_sort(list(distinct vehicle_id)) from _ingest_totals"
+            " where n_rows <> total_frames group by segment"
         ).fetchall()
     )
+    con.execute("drop table _ingest_totals")
     gaps = dict(
         con.execute(
             f"select segment, count(distinct vehicle_id) from {RUNS} where id_run > 1 group by 1"
