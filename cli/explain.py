@@ -38,7 +38,7 @@ def main(
         for run in ex.id_runs:
             console.print(f"    {run.line()}", highlight=False)
     elif ex.id_runs:
-        console.print(f"  one run: {ex.id_runs[0].line()}", highlight=False)
+        console.print(f"  rows: one run, {ex.id_runs[0].span()}", highlight=False)
     if ex.lane_change:
         console.print(f"  lane change: {ex.lane_change}")
     if ex.is_target:

@@ -50,10 +50,13 @@ class IdRun:
             how = f" (after a gap of {self.step_frames:,} frames)"
         elif self.starts_after == "backward step":
             how = " (after a step back in time in the file)"
+        return f"run {self.id_run}{how}: {self.span()}, id {self.track_id} in this build"
+
+    def span(self) -> str:
+        """e.g. `frames 900-1,400, 501 rows, Total_Frames 501`."""
         return (
-            f"run {self.id_run}{how}: frames {self.first_frame:,}-{self.last_frame:,},"
-            f" {self.n_rows:,} rows, Total_Frames {self.total_frames:,},"
-            f" id {self.track_id} in this build"
+            f"frames {self.first_frame:,}-{self.last_frame:,}, {self.n_rows:,} rows,"
+            f" Total_Frames {self.total_frames:,}"
         )
 
 
