@@ -18,7 +18,7 @@ from ngsim_pipeline.sql_files import pipeline_relations
 class Build:
     """A finished build, opened read-only: its manifest, parameters and relations.
 
-    Every relation of `sql/` (and `tracks`, `ingest_report`) is a table of the build's
+    Every relation of `sql/` (and `tracks`, `ingest_report`, `id_runs`) is a table of the build's
     DuckDB database; :meth:`relation` and :meth:`sql` hand results back as polars
     DataFrames through Arrow.
     """
@@ -42,7 +42,7 @@ class Build:
         """Names of the queryable tables, in pipeline order (inputs first)."""
         present = {row[0] for row in self.con.execute("show tables").fetchall()}
         pipeline = dict.fromkeys(r.name for r in pipeline_relations())
-        ordered = ["tracks", "ingest_report", *pipeline]
+        ordered = ["tracks", "ingest_report", "id_runs", *pipeline]
         return [name for name in ordered if name in present]
 
     def relation(self, name: str) -> pl.DataFrame:
