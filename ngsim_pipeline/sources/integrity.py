@@ -49,52 +49,70 @@ def find_runs(
     lists its rows in any order. Also leaves ``_ingest_totals`` (rows per vehicle and
     ``Total_Frames`` value) for :func:`segment_findings`.
     """
+    order = input_order or "frame_id"
+    files = ordered_files if input_order is not None else []
     con.execute(
         f"""
         create or replace temp table _ingest_totals as
         select segment, vehicle_id, total_frames, count(*) as n_rows,
-            min(frame_id) as first_frame, max(frame_id) as last_frame
-        from {tracks} group by all
-        """
+            min(frame_id) as first_frame, max(frame_id) as last_frame,
+            min({order}) as first_ord, max({order}) as last_ord,
+            arg_min(frame_id, {order}) as frame_at_first_ord,
+            arg_max(frame_id, {order}) as frame_at_last_ord,
+            bool_or(list_contains($files, _file_idx)) as in_ordered_file
+        from {tracks} group by segment, vehicle_id, total_frames
+        """,
+        {"files": files},
     )
     # Only an id with a hole in its frames, or a step back in its file, can have two runs:
-    # the ordering windows run over those ids' rows alone (few, in NGSIM's files).
-    stepped_back = (
-        "select null::VARCHAR as segment, null::INTEGER as vehicle_id,"
-        " 0::BIGINT as ord, 0::BIGINT as input_block where false"
-    )
-    if input_order is not None and ordered_files:
-        stepped_back = f"""
-        select segment, vehicle_id, ord, input_block from (
-            select segment, vehicle_id, ord,
-                sum(steps_back::INTEGER) over (
-                    partition by segment, vehicle_id order by ord
-                    rows between unbounded preceding and current row
-                ) as input_block
-            from (
-                select segment, vehicle_id, {input_order} as ord,
-                    coalesce(
-                        frame_id < lag(frame_id) over by_input
-                        or global_time < lag(global_time) over by_input,
-                        false
-                    ) as steps_back
-                from {tracks}
-                where list_contains($ordered_files, _file_idx)
-                window by_input as (partition by segment, vehicle_id order by {input_order})
-            )
-        )
-        qualify max(input_block) over (partition by segment, vehicle_id) > 0
-        """
-    order = input_order or "frame_id"
+    # the ordering windows run over those ids' rows alone (few, in NGSIM's files). Steps
+    # back are looked for in ids whose rows, in file order, do not begin at their first
+    # frame and end at their last, or have a hole, or carry several Total_Frames values;
+    # an id with none of these is taken to be in order (testing every step of every id
+    # would cost a quarter of an ingest).
     con.execute(
         f"""
         create or replace table {RUNS} as
         with vehicles as (
             select segment, vehicle_id, sum(n_rows) as n_rows, min(first_frame) as first_frame,
-                max(last_frame) as last_frame, max(total_frames) as total_frames
-            from _ingest_totals group by all
+                max(last_frame) as last_frame, max(total_frames) as total_frames,
+                count(*) as n_totals,
+                arg_min(frame_at_first_ord, first_ord) as frame_first_in_file,
+                arg_max(frame_at_last_ord, last_ord) as frame_last_in_file,
+                bool_or(in_ordered_file) as in_ordered_file
+            from _ingest_totals group by segment, vehicle_id
         ),
-        stepped_back as ({stepped_back}),
+        suspects as (
+            select segment, vehicle_id from vehicles
+            where in_ordered_file and (
+                n_totals > 1
+                or frame_first_in_file <> first_frame
+                or frame_last_in_file <> last_frame
+                or last_frame - first_frame + 1 > n_rows
+            )
+        ),
+        stepped_back as (
+            select segment, vehicle_id, ord, input_block from (
+                select segment, vehicle_id, ord,
+                    sum(steps_back::INTEGER) over (
+                        partition by segment, vehicle_id order by ord
+                        rows between unbounded preceding and current row
+                    ) as input_block
+                from (
+                    select segment, vehicle_id, {order} as ord,
+                        coalesce(
+                            frame_id < lag(frame_id) over by_input
+                            or global_time < lag(global_time) over by_input,
+                            false
+                        ) as steps_back
+                    from {tracks}
+                    semi join suspects using (segment, vehicle_id)
+                    where list_contains($files, _file_idx)
+                    window by_input as (partition by segment, vehicle_id order by {order})
+                )
+            )
+            qualify max(input_block) over (partition by segment, vehicle_id) > 0
+        ),
         ragged as (
             select segment, vehicle_id from vehicles
             where last_frame - first_frame + 1 > n_rows
@@ -157,9 +175,7 @@ def find_runs(
         from (select * from ragged_runs union all select * from whole_runs)
         order by segment, vehicle_id, id_run
         """,
-        {"ordered_files": ordered_files, "max_gap_frames": max_gap_frames}
-        if "$ordered_files" in stepped_back
-        else {"max_gap_frames": max_gap_frames},
+        {"files": files, "max_gap_frames": max_gap_frames},
     )
 
 
