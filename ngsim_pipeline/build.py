@@ -112,6 +112,10 @@ def load_input(
     """Fill `tracks` and `ingest_report` from NGSIM files or an ingested database."""
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and is_duckdb_file(paths[0]):
+        if twin != "txt":
+            raise NgsimError(
+                f"{paths[0]}: --twin chooses files at ingest; pass it to `ngsim ingest`"
+            )
         return _copy_ingested(con, paths[0], params)
     from ngsim_pipeline.ingest import load_tracks
 

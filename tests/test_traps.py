@@ -297,6 +297,13 @@ def test_a_split_build_from_an_unsplit_database_is_refused(reused_csv, tmp_path)
     assert "ingested with split_reused_ids=False, but this build asks for True" in " ".join(
         result.output.split()
     )
+    result = runner.invoke(
+        app, ["build", str(db), "--out", str(tmp_path / "c"), "--quiet", "--twin", "csv"]
+    )
+    assert result.exit_code != 0
+    assert "--twin chooses files at ingest; pass it to `ngsim ingest`" in " ".join(
+        result.output.split()
+    )
 
 
 # ---------- the real size: a 15-minute synthetic recording, cut at 1,048,575 rows ---------------
