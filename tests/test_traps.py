@@ -336,3 +336,18 @@ def test_a_15_minute_recording_cut_at_the_real_row_limit(tmp_path) -> None:
     _, row = _load(whole.path)
     assert (row["truncated_at_row_limit"], row["vehicles_cut"]) == (False, [])
     assert row["vehicles"] > rows.height
+
+
+def test_ingest_reads_the_twin_asked_for_and_warns(twins_zip, tmp_path) -> None:
+    db = tmp_path / "in.duckdb"
+    result = runner.invoke(app, ["ingest", str(twins_zip), "--db", str(db), "--twin", "csv"])
+    assert result.exit_code == 0, result.output
+    flat = " ".join(result.output.split())
+    assert "1 vehicle(s) have not as many rows as their Total_Frames says" in flat
+    with duckdb.connect(str(db), read_only=True) as con:
+        shape, rows, cut = con.execute(
+            "select source_shape, rows, vehicles_cut from ingest_report"
+        ).fetchone()
+        tables = {t for (t,) in con.execute("show tables").fetchall()}
+    assert (shape, rows, cut) == ("csv", 25, [3])
+    assert "id_runs" in tables
