@@ -12,17 +12,32 @@ Run: ``python benchmarks/bench_integrity.py [--rows N] [--repeat N]``.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import duckdb
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_ingest import _peak_mib, make_file  # noqa: E402
+from _measure import in_child  # noqa: E402
+from bench_ingest import make_file  # noqa: E402
+
+# `without`: the checks replaced by no-ops that leave what the rest of ingest reads.
+INGEST = """
+import time
+import ngsim_pipeline.ingest as ingest_module
+if {without!r}:
+    ingest_module.find_runs = lambda con, *a, **k: con.execute(
+        "create or replace table id_runs as select 1 as id_run"
+    )
+    ingest_module.segment_findings = lambda con, rows, files, limit: {{
+        seg: {{"truncated_at_row_limit": False, "vehicles_cut": [], "ids_with_gaps": 0}}
+        for seg in files
+    }}
+started = time.perf_counter()
+ingest_module.ingest([{path!r}], {db!r}, progress=False)
+_result = {{"seconds": time.perf_counter() - started}}
+"""
 
 
 def _reused_copy(path: Path) -> Path:
@@ -48,36 +63,11 @@ def _reused_copy(path: Path) -> Path:
     return out
 
 
-def _child(mode: str, path: str, db: str) -> None:
-    import ngsim_pipeline.ingest as ingest_module
-
-    if mode == "without":
-        ingest_module.find_runs = lambda con, *a, **k: con.execute(
-            "create or replace table id_runs as select 1 as id_run"
-        )
-        ingest_module.segment_findings = lambda con, rows, files, limit: {
-            seg: {"truncated_at_row_limit": False, "vehicles_cut": [], "ids_with_gaps": 0}
-            for seg in files
-        }
-    start = time.perf_counter()
-    ingest_module.ingest([path], db, progress=False)
-    print(json.dumps({"seconds": time.perf_counter() - start, "peak_mib": _peak_mib()}))
-
-
-def _measure(mode: str, path: Path, db: Path, repeat: int) -> dict:
-    best: dict | None = None
-    for _ in range(repeat):
-        out = subprocess.run(
-            [sys.executable, __file__, "--child", mode, str(path), str(db)],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        got = json.loads(out.strip().splitlines()[-1])
-        if best is None or got["seconds"] < best["seconds"]:
-            best = got
-    assert best is not None
-    return best
+def _best(path: Path, db: Path, *, without: bool, repeat: int):
+    runs = [
+        in_child(INGEST.format(without=without, path=str(path), db=str(db))) for _ in range(repeat)
+    ]
+    return min(runs, key=lambda m: m.seconds)
 
 
 def main() -> None:
@@ -85,11 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=1_200_000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.child:
-        _child(*args.child)
-        return
     with tempfile.TemporaryDirectory(prefix="bench-integrity-") as tmp:
         folder = Path(tmp)
         csv = make_file(folder, "csv", args.rows)
@@ -97,19 +83,19 @@ def main() -> None:
         files["csv, ids reused"] = _reused_copy(csv)
         for label, path in files.items():
             db = folder / "out.duckdb"
-            without = _measure("without", path, db, args.repeat)
-            with_checks = _measure("with", path, db, args.repeat)
+            without = _best(path, db, without=True, repeat=args.repeat)
+            with_checks = _best(path, db, without=False, repeat=args.repeat)
             with duckdb.connect(str(db), read_only=True) as con:
                 n, gaps = con.execute(
                     "select sum(rows), sum(ids_with_gaps) from ingest_report"
                 ).fetchone()
             print(
                 f"{label}: {n:,} rows, {gaps:,} ids with gaps\n"
-                f"  ingest without checks {without['seconds']:6.2f} s"
-                f"  peak {without['peak_mib']:6,.0f} MiB\n"
-                f"  ingest with checks    {with_checks['seconds']:6.2f} s"
-                f"  peak {with_checks['peak_mib']:6,.0f} MiB\n"
-                f"  with / without = {with_checks['seconds'] / without['seconds']:.2f}x"
+                f"  ingest without checks {without.seconds:6.2f} s"
+                f"  peak {without.peak_rss_mb:6,.0f} MiB\n"
+                f"  ingest with checks    {with_checks.seconds:6.2f} s"
+                f"  peak {with_checks.peak_rss_mb:6,.0f} MiB\n"
+                f"  with / without = {with_checks.seconds / without.seconds:.2f}x"
             )
 
 
