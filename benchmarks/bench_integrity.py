@@ -18,13 +18,17 @@ from pathlib import Path
 
 import duckdb
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = str(Path(__file__).resolve().parent)
+sys.path.insert(0, HERE)
 from _measure import in_child  # noqa: E402
 from bench_ingest import make_file  # noqa: E402
 
-# `without`: the checks replaced by no-ops that leave what the rest of ingest reads.
+# `without`: the checks replaced by no-ops that leave what the rest of ingest reads. The
+# child reports its own peak (VmHWM): ru_maxrss would carry the parent's over the exec.
 INGEST = """
-import time
+import sys, time
+sys.path.insert(0, {here!r})
+from bench_ingest import _peak_mib
 import ngsim_pipeline.ingest as ingest_module
 if {without!r}:
     ingest_module.find_runs = lambda con, *a, **k: con.execute(
@@ -36,7 +40,7 @@ if {without!r}:
     }}
 started = time.perf_counter()
 ingest_module.ingest([{path!r}], {db!r}, progress=False)
-_result = {{"seconds": time.perf_counter() - started}}
+_result = {{"seconds": time.perf_counter() - started, "peak_mib": _peak_mib()}}
 """
 
 
@@ -65,7 +69,8 @@ def _reused_copy(path: Path) -> Path:
 
 def _best(path: Path, db: Path, *, without: bool, repeat: int):
     runs = [
-        in_child(INGEST.format(without=without, path=str(path), db=str(db))) for _ in range(repeat)
+        in_child(INGEST.format(here=HERE, without=without, path=str(path), db=str(db)))
+        for _ in range(repeat)
     ]
     return min(runs, key=lambda m: m.seconds)
 
@@ -92,9 +97,9 @@ def main() -> None:
             print(
                 f"{label}: {n:,} rows, {gaps:,} ids with gaps\n"
                 f"  ingest without checks {without.seconds:6.2f} s"
-                f"  peak {without.peak_rss_mb:6,.0f} MiB\n"
+                f"  peak {without.result['peak_mib']:6,.0f} MiB\n"
                 f"  ingest with checks    {with_checks.seconds:6.2f} s"
-                f"  peak {with_checks.peak_rss_mb:6,.0f} MiB\n"
+                f"  peak {with_checks.result['peak_mib']:6,.0f} MiB\n"
                 f"  with / without = {with_checks.seconds / without.seconds:.2f}x"
             )
 

@@ -333,6 +333,9 @@ def test_a_15_minute_recording_cut_at_the_real_row_limit(tmp_path) -> None:
     assert row["truncated_at_row_limit"] is True
     assert row["vehicles_cut"] == expected_cut
     assert row["vehicles"] == rows.height
+    warned = integrity_warnings([row], row_limit=1_048_575, max_gap_frames=10)
+    assert "holds exactly 1,048,575 data rows, a spreadsheet's row limit" in warned[0]
+    assert "NGSIM's .txt twin of this segment is complete" in warned[0]
     _, row = _load(whole.path)
     assert (row["truncated_at_row_limit"], row["vehicles_cut"]) == (False, [])
     assert row["vehicles"] > rows.height
