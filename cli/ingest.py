@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, run
+from cli._console import console, err_console, run
 from cli._report import print_ingest
 from ngsim_pipeline.ingest import ingest
 
@@ -39,10 +39,28 @@ def main(
         typer.Option(help="Segment name of a single per-segment file, e.g. us-101/0750am-0805am."),
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show progress while reading.")] = True,
+    twin: Annotated[
+        str,
+        typer.Option(
+            help="Which twin of each segment in NGSIM's zips to read: txt (complete) or csv"
+            " (cut at a spreadsheet's row limit in the US-101 zip)."
+        ),
+    ] = "txt",
 ) -> None:
     """Read NGSIM trajectories into table `tracks` (and `ingest_report`) of a DuckDB file."""
-    result = run(ingest, inputs, db, location=location, segment=segment, progress=progress)
+    from ngsim_pipeline.params import PAPER_PRESET
+    from ngsim_pipeline.sources.integrity import integrity_warnings
+
+    result = run(
+        ingest, inputs, db, location=location, segment=segment, progress=progress, twin=twin
+    )
     print_ingest(result.skipped, result.report)
+    for line in integrity_warnings(
+        result.report.iter_rows(named=True),
+        row_limit=PAPER_PRESET.spreadsheet_row_limit,
+        max_gap_frames=PAPER_PRESET.reused_id_max_gap_frames,
+    ):
+        err_console.print(f"[yellow]warning:[/] {line}", highlight=False)
     total = int(result.report["rows"].sum())
     console.print(
         f"wrote {db}: {total:,} rows in {result.report.height} segment(s)"

@@ -20,6 +20,7 @@ from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
 from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
@@ -54,8 +55,10 @@ def is_duckdb_file(path: Path) -> bool:
     return head[8:12] == _DUCKDB_MAGIC
 
 
-def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[str, Any]]:
-    """Take `tracks` and `ingest_report` from a database that `ngsim ingest` wrote."""
+def _copy_ingested(
+    con: duckdb.DuckDBPyConnection, db_path: Path, params: BuildParams = PAPER_PRESET
+) -> list[dict[str, Any]]:
+    """Take `tracks` and `ingest_report` (and `id_runs`) from a database `ngsim ingest` wrote."""
     try:
         source = duckdb.connect(str(db_path), read_only=True)
     except duckdb.Error as exc:
@@ -70,9 +73,12 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
                 f"{db_path}: not a database written by `ngsim ingest`"
                 f" (missing tables: {', '.join(sorted(missing))})"
             )
+        _check_ingest_settings(source, db_path, params)
+        # id_runs is absent from databases of older versions
         data = {
             t: source.sql(f"select * from {t}").to_arrow_table()
-            for t in ("tracks", "ingest_report")
+            for t in ("tracks", "ingest_report", RUNS)
+            if t in tables
         }
         inputs: list[dict[str, Any]] = []
         if "ingest_files" in tables:
@@ -91,6 +97,28 @@ def _copy_ingested(con: duckdb.DuckDBPyConnection, db_path: Path) -> list[dict[s
     return inputs
 
 
+def _check_ingest_settings(
+    source: duckdb.DuckDBPyConnection, db_path: Path, params: BuildParams
+) -> None:
+    """The reused-id settings act at ingest: an ingested database must have used the build's."""
+    columns = {row[0] for row in source.execute("describe ingest_report").fetchall()}
+    for name in ("reused_id_max_gap_frames", "split_reused_ids"):
+        wanted = getattr(params, name)
+        used = (
+            {
+                row[0]
+                for row in source.execute(f"select distinct {name} from ingest_report").fetchall()
+            }
+            if name in columns
+            else {getattr(PAPER_PRESET, name)}
+        )
+        if used != {wanted}:
+            raise NgsimError(
+                f"{db_path}: ingested with {name}={', '.join(map(str, sorted(used)))}, but this"
+                f" build asks for {wanted}; it acts at ingest: build from the NGSIM files instead"
+            )
+
+
 def load_input(
     con: duckdb.DuckDBPyConnection,
     inputs: Sequence[str | Path],
@@ -98,9 +126,19 @@ def load_input(
     location: str | None,
     segment: str | None,
     progress: bool,
+    twin: str = "txt",
+    params: BuildParams = PAPER_PRESET,
 ) -> list[dict[str, Any]]:
     """Fill `tracks` and `ingest_report` from NGSIM files or an ingested database."""
-    return _load(con, inputs, location=location, segment=segment, progress=progress).inputs
+    return _load(
+        con,
+        inputs,
+        location=location,
+        segment=segment,
+        progress=progress,
+        twin=twin,
+        params=params,
+    ).inputs
 
 
 def _load(
@@ -110,14 +148,28 @@ def _load(
     location: str | None,
     segment: str | None,
     progress: bool,
+    twin: str,
+    params: BuildParams,
 ) -> _Loaded:
     """As `load_input`, also saying which files were skipped (an ingested database: none)."""
     paths = [Path(p) for p in inputs]
     if len(paths) == 1 and is_duckdb_file(paths[0]):
-        return _Loaded(_copy_ingested(con, paths[0]), ())
+        if twin != "txt":
+            raise NgsimError(
+                f"{paths[0]}: --twin chooses files at ingest; pass it to `ngsim ingest`"
+            )
+        return _Loaded(_copy_ingested(con, paths[0], params), ())
     from ngsim_pipeline.ingest import load_tracks
 
-    result = load_tracks(con, paths, location=location, segment=segment, progress=progress)
+    result = load_tracks(
+        con,
+        paths,
+        location=location,
+        segment=segment,
+        progress=progress,
+        twin=twin,
+        params=params,
+    )
     files = [
         {"name": f.name, "size": f.size, "sha256": f.sha256, "shape": f.shape} for f in result.files
     ]
@@ -153,8 +205,13 @@ def build(
     segment: str | None = None,
     force: bool = False,
     progress: bool = True,
+    twin: str = "txt",
 ) -> BuildResult:
-    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically."""
+    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically.
+
+    ``twin`` picks which of a zip's twins of each segment is read: ``txt`` (complete) or
+    ``csv`` (cut at a spreadsheet's row limit in the US-101 zip: the paper's input).
+    """
     out_dir = Path(out_dir)
     if not inputs:
         raise NgsimError("no input given: name NGSIM files, folders or an ingested database")
@@ -173,7 +230,15 @@ def build(
     try:
         con = duckdb.connect(str(staged / INSPECT_DB_NAME))
         try:
-            loaded = _load(con, inputs, location=location, segment=segment, progress=progress)
+            loaded = _load(
+                con,
+                inputs,
+                location=location,
+                segment=segment,
+                progress=progress,
+                twin=twin,
+                params=params,
+            )
             input_files = loaded.inputs
             relations = materialised_relations(params.task)
             with step_progress(progress) as bar:

@@ -60,6 +60,11 @@ class BuildParams:
     # A requested count of half the samples or more falls back to the paper's share.
     fallback_val_fraction: float = 10000.0 / 63176.0
 
+    # ---------- traps of the shipped files, found at ingest (ngsim-facts §1e; README)
+    spreadsheet_row_limit: int = 1_048_575  # a file of exactly this many data rows was cut
+    reused_id_max_gap_frames: int = 10  # an id absent longer than this (1 s) starts a new run
+    split_reused_ids: bool = False  # each run of a reused id becomes a track of its own
+
     @property
     def history_points(self) -> int:
         """Number of down-sampled history points (16 for the paper)."""
@@ -142,6 +147,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "test_size": (0.0, _COUNT_MAX),
     "seed": (0, _INT32_MAX),
     "fallback_val_fraction": (0.0, 1.0),
+    "spreadsheet_row_limit": (1, _INT32_MAX),
+    "reused_id_max_gap_frames": (1, _INT32_MAX),
 }
 # Text fields with a fixed set of values.
 CHOICES: dict[str, tuple[str, ...]] = {"task": TASKS, "split": SPLITS}
