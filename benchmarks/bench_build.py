@@ -1,11 +1,18 @@
-"""Benchmark `ngsim build` against one bare DuckDB scan of the same CSVs.
+"""Benchmark `ngsim build` (STP) against the floor: parsing the columns it needs, once.
 
-Builds one 15-minute US-101-sized synthetic recording (about 1.2 M rows) and three of
-them, each in a fresh process, and prints wall time as a ratio to a DuckDB
-`count(*)` scan of the same files, the peak memory, and the growth from 1x to 3x.
-Goals (issue 4): within 3x of the scan, under 4 GB, linear growth.
+For 1, 3 and 6 synthetic 15-minute NGSIM-sized recordings (three US-101, three I-80 from
+`ngsim synth`), each in a fresh process and back to back, times
 
-    python benchmarks/bench_build.py [--minutes 15] [--workdir bench-out/build]
+- the floor: a fresh Python process that parses only the columns the selection needs
+  (`create table as select <those columns> from read_csv(...)` in an in-memory DuckDB);
+- the build: `ngsim_pipeline.build.build` of the same files (ingest, SQL, shards,
+  manifest, `inspect.duckdb`, atomic publish);
+
+and prints the ratio, the build's peak resident memory and, for one recording, seconds
+per phase and the slowest relations. Goals (issue 11): 1 recording within 3x its floor,
+six within 3x their floor, peak under 4 GB, cost linear in rows.
+
+    python benchmarks/bench_build.py [--minutes 15] [--counts 1,3,6] [--workdir bench-out/build]
 """
 
 from __future__ import annotations
@@ -14,16 +21,23 @@ import argparse
 import shutil
 from pathlib import Path
 
+from _goals import GoalRow, load_average, save_rows
 from _measure import in_child
 
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
 
-SCAN = """
+# The columns the selection and the arrays read (int_tracks_ordered), as the CSV names them.
+NEEDED_COLUMNS = (
+    "Vehicle_ID, Frame_ID, Lane_ID, Local_X, Local_Y, Preceeding, Following, v_Length, v_Width"
+)
+
+FLOOR = """
 import time, duckdb
 paths = {paths!r}
 started = time.perf_counter()
 con = duckdb.connect()
-rows = con.execute("select count(*) from read_csv($p)", {{"p": paths}}).fetchall()[0][0]
+con.execute("create table t as select {columns} from read_csv($p)", {{"p": paths}})
+rows = con.execute("select count(*) from t").fetchall()[0][0]
 _result = {{"seconds": time.perf_counter() - started, "rows": rows}}
 """
 
@@ -33,64 +47,89 @@ from ngsim_pipeline.build import build
 started = time.perf_counter()
 result = build({paths!r}, {out!r}, force=True, progress=False)
 _result = {{"seconds": time.perf_counter() - started,
-           "samples": result.manifest["counts"]["samples"]}}
+           "samples": result.manifest["counts"]["samples"],
+           "phases": result.phase_seconds,
+           "relations": [(r.name, r.seconds) for r in result.relation_runs]}}
 """
 
-
-US101_RECORDINGS = ("0750am-0805am", "0805am-0820am", "0820am-0835am")
+# (location, recording) of the six NGSIM recordings, in the order the counts take them.
+RECORDINGS = (
+    ("us-101", 0),
+    ("us-101", 1),
+    ("us-101", 2),
+    ("i-80", 0),
+    ("i-80", 1),
+    ("i-80", 2),
+)
 
 
 def make_inputs(workdir: Path, minutes: float, recordings: int) -> list[str]:
-    """Synthetic per-segment CSVs of US-101 recordings 0..recordings-1 (cached)."""
+    """Synthetic per-segment CSVs of the first `recordings` NGSIM recordings (cached)."""
+    from ngsim_pipeline.synth.api import default_file_name
+
     raw = workdir / f"raw-{minutes:g}min"
     raw.mkdir(parents=True, exist_ok=True)
     paths = []
-    for recording in range(recordings):
-        path = raw / f"trajectories-{US101_RECORDINGS[recording]}.csv"
+    for location, recording in RECORDINGS[:recordings]:
+        path = raw / default_file_name(location, recording, "csv")
         if not path.exists():
-            config = SynthConfig(minutes=minutes, seed=recording, recording=recording)
+            config = SynthConfig(
+                location=location, minutes=minutes, seed=recording, recording=recording
+            )
             write_recording(simulate(config), path, fmt="csv")
         paths.append(str(path))
     return paths
 
 
+def print_profile(result: dict) -> None:
+    """Seconds per phase and the slowest relations of one build."""
+    phases = ", ".join(f"{name} {seconds:.2f}" for name, seconds in result["phases"])
+    print(f"  phases (s): {phases}")
+    slowest = sorted(result["relations"], key=lambda kv: -kv[1])[:6]
+    print("  slowest relations (s): " + ", ".join(f"{k} {v:.2f}" for k, v in slowest))
+
+
 def main() -> None:
-    """Run the benchmark and print its table."""
+    """Run the benchmark and print its goal table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=15.0)
+    parser.add_argument("--counts", default="1,3,6", help="numbers of recordings to build")
     parser.add_argument("--workdir", type=Path, default=Path("bench-out/build"))
     args = parser.parse_args()
     args.workdir.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for n in (1, 3):
+    rows, measured = [], []
+    for n in (int(c) for c in args.counts.split(",")):
         paths = make_inputs(args.workdir, args.minutes, n)
-        scan = in_child(SCAN.format(paths=paths))
+        floor = in_child(FLOOR.format(paths=paths, columns=NEEDED_COLUMNS))
         out = args.workdir / f"build-{n}x"
         built = in_child(BUILD.format(paths=paths, out=str(out)))
         shutil.rmtree(out, ignore_errors=True)
-        rows.append((n, scan, built))
+        measured.append((n, floor, built))
+        ratio = built.seconds / floor.seconds
         print(
-            f"{n}x: {scan.result['rows']:,} rows, scan {scan.seconds:.2f} s,"
+            f"{n} recording(s): {floor.result['rows']:,} rows, floor {floor.seconds:.2f} s,"
             f" build {built.seconds:.2f} s ({built.result['samples']:,} samples),"
-            f" ratio {built.seconds / scan.seconds:.2f}x, peak {built.peak_rss_mb:,.0f} MB"
+            f" ratio {ratio:.2f}x, peak {built.peak_rss_mb:,.0f} MB, load {load_average()}"
         )
-    (_, scan1, build1), (_, scan3, build3) = rows
-    print()
-    print(f"{'':18s}{'1x':>10s}{'3x':>10s}")
-    print(f"{'rows':18s}{scan1.result['rows']:>10,}{scan3.result['rows']:>10,}")
-    print(f"{'scan s':18s}{scan1.seconds:>10.2f}{scan3.seconds:>10.2f}")
-    print(f"{'build s':18s}{build1.seconds:>10.2f}{build3.seconds:>10.2f}")
-    print(
-        f"{'build / scan':18s}{build1.seconds / scan1.seconds:>10.2f}"
-        f"{build3.seconds / scan3.seconds:>10.2f}   (goal <= 3)"
-    )
-    print(
-        f"{'peak MB':18s}{build1.peak_rss_mb:>10,.0f}{build3.peak_rss_mb:>10,.0f}   (goal < 4096)"
-    )
-    print(
-        f"growth 1x -> 3x: time x{build3.seconds / build1.seconds:.2f},"
-        f" memory x{build3.peak_rss_mb / build1.peak_rss_mb:.2f} (linear: x3)"
-    )
+        print_profile(built.result)
+        rows.append(
+            GoalRow(
+                benchmark="stp build",
+                case=f"{n} x {args.minutes:g} min ({floor.result['rows'] / 1e6:.2f} M rows)",
+                floor_s=floor.seconds,
+                measured_s=built.seconds,
+                peak_mb=built.peak_rss_mb,
+                goal="<= 3x floor, < 4096 MB",
+                met=ratio <= 3 and built.peak_rss_mb < 4096,
+            )
+        )
+    if len(measured) > 1:
+        (n0, _, first), (n1, _, last) = measured[0], measured[-1]
+        print(
+            f"growth {n0} -> {n1} recordings: time x{last.seconds / first.seconds:.2f},"
+            f" memory x{last.peak_rss_mb / first.peak_rss_mb:.2f} (linear: x{n1 / n0:g})"
+        )
+    save_rows("stp_build", rows, load_average())
 
 
 if __name__ == "__main__":

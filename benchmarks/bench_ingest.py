@@ -10,8 +10,9 @@ shifted per copy) in each shape asked for, then times in fresh child processes, 
 - ingest: ``ngsim_pipeline.ingest.ingest(file, db)`` (detect, read, check, segment, dedup,
   order, write the database file).
 
-Prints the ingest time as a ratio to the scan and the peak resident memory of each child
-(``ru_maxrss``). Run: ``python benchmarks/bench_ingest.py [--rows N] [--shape csv|txt|all]``.
+Prints the ingest time as a ratio to the scan and to the typed load (goal, issue 11:
+within 1.2x the load) and the peak resident memory of each child (``VmHWM``).
+Run: ``python benchmarks/bench_ingest.py [--rows N] [--shape csv|txt|all]``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import time
 from pathlib import Path
 
 import duckdb
+from _goals import GoalRow, load_average, save_rows
 
 ROWS_PER_VEHICLE = 600
 US101_T0 = 1118846978500
@@ -133,6 +135,7 @@ def main() -> None:
         _child(*args.child)
         return
     shapes = ("csv", "txt") if args.shape == "all" else (args.shape,)
+    rows = []
     with tempfile.TemporaryDirectory(prefix="bench-ingest-") as tmp:
         folder = Path(tmp)
         for shape in shapes:
@@ -151,8 +154,20 @@ def main() -> None:
                 f"  ingest {ing['seconds']:6.2f} s  peak {ing['peak_mib']:6,.0f} MiB"
                 f"  {n / ing['seconds']:,.0f} rows/s\n"
                 f"  ingest / scan = {ing['seconds'] / scan['seconds']:.2f}x (goal <= 2x),"
-                f" ingest / load = {ing['seconds'] / load['seconds']:.2f}x"
+                f" ingest / load = {ing['seconds'] / load['seconds']:.2f}x (goal <= 1.2x)"
             )
+            rows.append(
+                GoalRow(
+                    benchmark="ingest",
+                    case=f"{shape} ({n / 1e6:.2f} M rows) vs typed load",
+                    floor_s=load["seconds"],
+                    measured_s=ing["seconds"],
+                    peak_mb=ing["peak_mib"],
+                    goal="<= 1.2x typed load",
+                    met=ing["seconds"] <= 1.2 * load["seconds"],
+                )
+            )
+    save_rows("ingest", rows, load_average())
 
 
 if __name__ == "__main__":

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,6 +16,7 @@ import duckdb
 from ngsim_pipeline import __version__
 from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
 from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.inspect_db import write_inspect_db
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
@@ -21,15 +25,45 @@ from ngsim_pipeline.shards import write_shards
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
+# DuckDB's working memory; beyond it the in-memory pipeline spills to a scratch folder.
+DUCKDB_MEMORY_LIMIT = "3GB"
 
 
 @dataclass(frozen=True)
 class BuildResult:
-    """A finished build: where it is, its manifest and how long each relation took."""
+    """A finished build: where it is, its manifest and how long each relation and phase took."""
 
     out_dir: Path
     manifest: dict[str, Any]
     relation_runs: tuple[RelationRun, ...]
+    phase_seconds: tuple[tuple[str, float], ...] = ()
+
+
+class _PhaseClock:
+    """Wall seconds of each phase of a build, in the order they ran."""
+
+    def __init__(self) -> None:
+        self.seconds: list[tuple[str, float]] = []
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds.append((name, time.perf_counter() - started))
+
+
+def _pipeline_connection(scratch: Path) -> duckdb.DuckDBPyConnection:
+    """An in-memory DuckDB with explicit threads and memory limit, spilling to `scratch`."""
+    return duckdb.connect(
+        ":memory:",
+        config={
+            "threads": os.cpu_count() or 1,
+            "memory_limit": DUCKDB_MEMORY_LIMIT,
+            "temp_directory": str(scratch),
+        },
+    )
 
 
 def is_duckdb_file(path: Path) -> bool:
@@ -125,48 +159,75 @@ def build(
     if location is not None:
         params = params.replace(combined_locations=(location.lower(),))
     staged = partial_dir(out_dir)
+    clock = _PhaseClock()
     try:
-        con = duckdb.connect(str(staged / INSPECT_DB_NAME))
-        try:
-            input_files = load_input(
-                con, inputs, location=location, segment=segment, progress=progress
-            )
-            relations = materialised_relations(params.task)
-            with step_progress(progress) as bar:
-                task = bar.add_task("build", total=len(relations) + 1, detail="")
-
-                def advance(relation, run: RelationRun) -> None:
-                    bar.update(
-                        task,
-                        advance=1,
-                        detail=f"{run.name}: {run.rows:,} rows in {run.seconds:.1f} s",
+        with tempfile.TemporaryDirectory(prefix="ngsim-build-") as scratch:
+            con = _pipeline_connection(Path(scratch))
+            try:
+                with clock.phase("ingest"):
+                    input_files = load_input(
+                        con, inputs, location=location, segment=segment, progress=progress
                     )
-
-                runs = run_pipeline(con, params, on_relation=advance)
-                bar.update(task, detail="writing shards")
-
-                def window_done(done: int, total: int) -> None:
-                    bar.update(task, detail=f"shards: window {done:,} of {total:,}")
-
-                shards = write_shards(con, staged, params, on_window=window_done)
-                manifest = build_manifest(
-                    con=con,
-                    params=params,
-                    inputs=input_files,
-                    shards=shards,
-                    package_version=__version__,
-                )
-                write_manifest(manifest, staged)
-                bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
-            con.execute("checkpoint")
-        finally:
-            con.close()
-        _fsync_tree(staged)
-        publish_dir(staged, out_dir)
+                manifest, runs = _run_and_write(con, staged, params, input_files, progress, clock)
+            finally:
+                con.close()
+        with clock.phase("publish"):
+            _fsync_tree(staged)
+            publish_dir(staged, out_dir)
     except BaseException:
         discard(staged)
         raise
-    return BuildResult(out_dir=out_dir, manifest=manifest, relation_runs=tuple(runs))
+    return BuildResult(
+        out_dir=out_dir,
+        manifest=manifest,
+        relation_runs=tuple(runs),
+        phase_seconds=tuple(clock.seconds),
+    )
+
+
+def _run_and_write(
+    con: duckdb.DuckDBPyConnection,
+    staged: Path,
+    params: BuildParams,
+    input_files: list[dict[str, Any]],
+    progress: bool,
+    clock: _PhaseClock,
+) -> tuple[dict[str, Any], list[RelationRun]]:
+    """Run the relations, write shards, manifest and `inspect.duckdb` into `staged`."""
+    relations = materialised_relations(params.task)
+    with step_progress(progress) as bar:
+        task = bar.add_task("build", total=len(relations) + 2, detail="")
+
+        def advance(relation, run: RelationRun) -> None:
+            bar.update(
+                task,
+                advance=1,
+                detail=f"{run.name}: {run.rows:,} rows in {run.seconds:.1f} s",
+            )
+
+        with clock.phase("relations"):
+            runs = run_pipeline(con, params, on_relation=advance)
+        bar.update(task, detail="writing shards")
+
+        def window_done(done: int, total: int) -> None:
+            bar.update(task, detail=f"shards: window {done:,} of {total:,}")
+
+        with clock.phase("shards"):
+            shards = write_shards(con, staged, params, on_window=window_done)
+        with clock.phase("manifest"):
+            manifest = build_manifest(
+                con=con,
+                params=params,
+                inputs=input_files,
+                shards=shards,
+                package_version=__version__,
+            )
+            write_manifest(manifest, staged)
+        bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written; {INSPECT_DB_NAME}")
+        with clock.phase(INSPECT_DB_NAME):
+            write_inspect_db(con, staged / INSPECT_DB_NAME, params.task)
+        bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
+    return manifest, runs
 
 
 def _fsync_tree(folder: Path) -> None:

@@ -13,6 +13,7 @@ _PREFIX = re.compile(r"^\d+_")
 _TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
 _STREAMED_LINE = re.compile(r"^-- streamed: ([a-z_, ]+)$", re.MULTILINE)
 _VIEW_LINE = re.compile(r"^-- materialised as: view$", re.MULTILINE)
+_INSPECTED_VIEW_LINE = re.compile(r"^-- inspected as: view$", re.MULTILINE)
 TASKS = ("stp", "mtp")
 
 
@@ -46,6 +47,16 @@ class SqlRelation:
         Only a relation without parameters can be a view (DuckDB binds none in views).
         """
         return bool(_VIEW_LINE.search(self.header_text))
+
+    @property
+    def is_inspected_as_view(self) -> bool:
+        """True for a table the build stores in `inspect.duckdb` as its SQL (a view).
+
+        For a large relation without parameters that is cheap to recompute
+        (`-- inspected as: view`): the build runs it as a table, the inspection database
+        holds only its definition.
+        """
+        return bool(_INSPECTED_VIEW_LINE.search(self.header_text))
 
     @property
     def streamed_by(self) -> tuple[str, ...]:

@@ -3,6 +3,8 @@
 -- one row per (segment, vehicle_id, frame_id).
 -- A run is a maximal stretch of consecutive frames of one vehicle: a vehicle "has
 -- every frame a .. b" exactly when one run covers [a, b] (SPEC §3 history rules).
+-- A run's bounds are one group-by and a join, not a second window over every row.
+-- inspected as: view
 -- parameters: none
 with
 
@@ -49,18 +51,27 @@ tracks_with_previous as (
     )
 ),
 
+run_bounds as (
+    select
+        tracks_with_previous.segment,
+        tracks_with_previous.vehicle_id,
+        tracks_with_previous.run_key,
+        min(tracks_with_previous.frame_id) as run_start_frame,
+        max(tracks_with_previous.frame_id) as run_end_frame
+    from tracks_with_previous
+    group by all
+),
+
 tracks_with_runs as (
     select
         tracks_with_previous.* exclude (run_key),
-        min(tracks_with_previous.frame_id) over by_run as run_start_frame,
-        max(tracks_with_previous.frame_id) over by_run as run_end_frame
+        run_bounds.run_start_frame,
+        run_bounds.run_end_frame
     from tracks_with_previous
-    window by_run as (
-        partition by
-            tracks_with_previous.segment,
-            tracks_with_previous.vehicle_id,
-            tracks_with_previous.run_key
-    )
+    inner join run_bounds
+        on tracks_with_previous.segment = run_bounds.segment
+        and tracks_with_previous.vehicle_id = run_bounds.vehicle_id
+        and tracks_with_previous.run_key = run_bounds.run_key
 )
 
 select * from tracks_with_runs

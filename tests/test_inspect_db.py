@@ -1,0 +1,68 @@
+"""`inspect.duckdb` is written once at the end; relations kept as views read the same rows.
+
+The pipeline runs in an in-memory DuckDB; `inspect.duckdb` gets every table, and the
+relations marked `-- inspected as: view` as their SQL. Opened alone, each such view must
+give the rows the build ran on (compared with the relation recomputed as a table).
+"""
+
+from __future__ import annotations
+
+import duckdb
+import pytest
+
+from ngsim_pipeline.build import INSPECT_DB_NAME, build
+from ngsim_pipeline.inspect import open_build
+from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.pipeline import run_relation
+from ngsim_pipeline.sql_files import pipeline_relations
+from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("raw")
+    path = folder / "trajectories-0750am-0805am.csv"
+    write_recording(simulate(SynthConfig(minutes=1.5, seed=5)), path, fmt="csv")
+    out = tmp_path_factory.mktemp("build") / "b"
+    build([path], out, params=BuildParams(val_size=0.2), progress=False)
+    return out
+
+
+def test_every_relation_of_the_task_is_queryable(build_dir) -> None:
+    with open_build(build_dir) as built:
+        names = built.relations()
+        for relation in pipeline_relations("stp"):
+            assert relation.name in names
+            assert built.sql(f"select count(*) as n from {relation.name}")["n"][0] >= 0
+
+
+def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
+    as_views = [r for r in pipeline_relations("stp") if r.is_inspected_as_view]
+    assert [r.name for r in as_views] == ["int_tracks_ordered"]
+    con = duckdb.connect(str(build_dir / INSPECT_DB_NAME), read_only=True)
+    try:
+        kinds = dict(
+            con.execute("select table_name, table_type from information_schema.tables").fetchall()
+        )
+        assert kinds["int_tracks_ordered"] == "VIEW"
+        assert kinds["tracks"] == "BASE TABLE"
+        # recompute the relation as a table in memory from the stored inputs
+        memory = duckdb.connect()
+        memory.execute("attach $p as built (read_only)", {"p": str(build_dir / INSPECT_DB_NAME)})
+        for table in ("tracks", "stg_segments"):
+            memory.execute(f"create table {table} as select * from built.{table}")
+        params = BuildParams(val_size=0.2)
+        for relation in pipeline_relations("stp"):
+            if relation.name == "stg_tracks":
+                run_relation(memory, relation, params)
+            if relation.name == "int_tracks_ordered":
+                run_relation(memory, relation, params)
+                break
+        query = "select * from {} order by segment, vehicle_id, frame_id"
+        from_view = memory.execute(query.format("built.int_tracks_ordered")).fetchall()
+        recomputed = memory.execute(query.format("int_tracks_ordered")).fetchall()
+        assert len(from_view) > 1000
+        assert from_view == recomputed
+        memory.close()
+    finally:
+        con.close()
