@@ -77,6 +77,9 @@ def main(
     ] = None,
     force: Annotated[bool, typer.Option(help="Replace an existing build in --out.")] = False,
     quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
+    profile: Annotated[
+        bool, typer.Option(help="Print the seconds of every phase and every relation.")
+    ] = False,
 ) -> None:
     """Select targets, build samples and write shards + manifest.json (atomically)."""
     with user_errors():
@@ -137,3 +140,23 @@ def main(
             f" samples or more; validation uses the paper's share: {manifest['split']['n_val']:,}"
         )
     console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")
+    if profile:
+        _print_profile(result)
+
+
+def _print_profile(result) -> None:
+    """Where the build's time went: seconds per phase, then per relation (slowest first)."""
+    total = sum(seconds for _, seconds in result.phase_seconds) or 1e-9
+    phases = Table(title="Build phases")
+    for column in ("phase", "seconds", "share"):
+        phases.add_column(column, justify="left" if column == "phase" else "right")
+    for name, seconds in result.phase_seconds:
+        phases.add_row(name, f"{seconds:.2f}", f"{seconds / total:.0%}")
+    phases.add_row("total", f"{total:.2f}", "100%")
+    console.print(phases)
+    relations = Table(title="Relations (the 'relations' phase), slowest first")
+    for column in ("relation", "rows", "seconds"):
+        relations.add_column(column, justify="left" if column == "relation" else "right")
+    for run in sorted(result.relation_runs, key=lambda r: -r.seconds):
+        relations.add_row(run.name, f"{run.rows:,}", f"{run.seconds:.2f}")
+    console.print(relations)
