@@ -9,10 +9,13 @@ For 1, 3 and 6 synthetic 15-minute NGSIM-sized recordings (three US-101, three I
   manifest, `inspect.duckdb`, atomic publish);
 
 and prints the ratio, the build's peak resident memory and, for one recording, seconds
-per phase and the slowest relations. Goals (issue 11): 1 recording within 3x its floor,
-six within 3x their floor, peak under 4 GB, cost linear in rows.
+per phase and the slowest relations. With `--baseline SRC` (a source tree of an earlier
+commit, e.g. `git archive <commit> | tar -x -C bench-out/before-src`), the same build
+with that code runs between the two, so before and after meet the same machine load.
+Goals (issue 11): 1 recording within 3x its floor, six within 3x their floor, peak under
+4 GB, cost linear in rows.
 
-    python benchmarks/bench_build.py [--minutes 15] [--counts 1,3,6] [--workdir bench-out/build]
+    python benchmarks/bench_build.py [--minutes 15] [--counts 1,3,6] [--baseline SRC]
 """
 
 from __future__ import annotations
@@ -42,13 +45,14 @@ _result = {{"seconds": time.perf_counter() - started, "rows": rows}}
 """
 
 BUILD = """
-import time
+import sys, time
+sys.path.insert(0, {src!r})
 from ngsim_pipeline.build import build
 started = time.perf_counter()
 result = build({paths!r}, {out!r}, force=True, progress=False)
 _result = {{"seconds": time.perf_counter() - started,
            "samples": result.manifest["counts"]["samples"],
-           "phases": result.phase_seconds,
+           "phases": getattr(result, "phase_seconds", ()),
            "relations": [(r.name, r.seconds) for r in result.relation_runs]}}
 """
 
@@ -95,14 +99,21 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=15.0)
     parser.add_argument("--counts", default="1,3,6", help="numbers of recordings to build")
     parser.add_argument("--workdir", type=Path, default=Path("bench-out/build"))
+    parser.add_argument("--baseline", type=Path, help="source tree of the code to compare with")
     args = parser.parse_args()
+    here = str(Path(__file__).resolve().parent.parent)
     args.workdir.mkdir(parents=True, exist_ok=True)
     rows, measured = [], []
     for n in (int(c) for c in args.counts.split(",")):
         paths = make_inputs(args.workdir, args.minutes, n)
         floor = in_child(FLOOR.format(paths=paths, columns=NEEDED_COLUMNS))
         out = args.workdir / f"build-{n}x"
-        built = in_child(BUILD.format(paths=paths, out=str(out)))
+        before = None
+        if args.baseline is not None:
+            src = str(args.baseline.resolve())
+            before = in_child(BUILD.format(src=src, paths=paths, out=str(out)))
+            shutil.rmtree(out, ignore_errors=True)
+        built = in_child(BUILD.format(src=here, paths=paths, out=str(out)))
         shutil.rmtree(out, ignore_errors=True)
         measured.append((n, floor, built))
         ratio = built.seconds / floor.seconds
@@ -111,6 +122,23 @@ def main() -> None:
             f" build {built.seconds:.2f} s ({built.result['samples']:,} samples),"
             f" ratio {ratio:.2f}x, peak {built.peak_rss_mb:,.0f} MB, load {load_average()}"
         )
+        if before is not None:
+            print(
+                f"  baseline: build {before.seconds:.2f} s ({before.seconds / floor.seconds:.2f}x"
+                f" the floor), peak {before.peak_rss_mb:,.0f} MB;"
+                f" now {before.seconds / built.seconds:.2f}x faster"
+            )
+            rows.append(
+                GoalRow(
+                    benchmark="stp before",
+                    case=f"{n} x {args.minutes:g} min, baseline code",
+                    floor_s=floor.seconds,
+                    measured_s=before.seconds,
+                    peak_mb=before.peak_rss_mb,
+                    goal="(for comparison)",
+                    met=before.seconds <= 3 * floor.seconds,
+                )
+            )
         print_profile(built.result)
         rows.append(
             GoalRow(

@@ -6,7 +6,7 @@
 -- parameters: none
 with
 
-tracks as (
+tracks as not materialized (
     select * from tracks
 ),
 

@@ -5,7 +5,7 @@
 -- parameters: $combined_locations
 with
 
-ingest_report as (
+ingest_report as not materialized (
     select * from ingest_report
 ),
 

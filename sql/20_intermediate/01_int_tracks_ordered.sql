@@ -8,11 +8,11 @@
 -- parameters: none
 with
 
-stg_tracks as (
+stg_tracks as not materialized (
     select * from stg_tracks
 ),
 
-stg_segments as (
+stg_segments as not materialized (
     select * from stg_segments
 ),
 

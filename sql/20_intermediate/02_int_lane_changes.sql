@@ -7,7 +7,7 @@
 -- parameters: none
 with
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

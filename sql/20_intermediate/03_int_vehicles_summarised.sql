@@ -7,11 +7,11 @@
 -- parameters: $lateral_window_frames
 with
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 
-int_lane_changes as (
+int_lane_changes as not materialized (
     select * from int_lane_changes
 ),
 

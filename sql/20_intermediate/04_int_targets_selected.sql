@@ -5,7 +5,7 @@
 --   $lc_local_y_min_ft, $lc_local_y_max_ft, $min_lateral_move_ft
 with
 
-int_vehicles_summarised as (
+int_vehicles_summarised as not materialized (
     select * from int_vehicles_summarised
 ),
 

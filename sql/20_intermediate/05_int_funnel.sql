@@ -4,11 +4,11 @@
 -- parameters: none
 with
 
-int_targets_selected as (
+int_targets_selected as not materialized (
     select * from int_targets_selected
 ),
 
-stg_segments as (
+stg_segments as not materialized (
     select * from stg_segments
 ),
 

@@ -7,11 +7,11 @@
 -- parameters: $candidate_half_window_frames, $history_frames, $future_frames
 with
 
-int_targets_selected as (
+int_targets_selected as not materialized (
     select * from int_targets_selected
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

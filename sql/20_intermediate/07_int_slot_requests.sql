@@ -6,11 +6,11 @@
 -- parameters: $task, $mtp_frame_step
 with
 
-int_candidates as (
+int_candidates as not materialized (
     select * from int_candidates
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

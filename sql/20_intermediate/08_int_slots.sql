@@ -9,11 +9,11 @@
 -- parameters: none
 with
 
-int_slot_requests as (
+int_slot_requests as not materialized (
     select * from int_slot_requests
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

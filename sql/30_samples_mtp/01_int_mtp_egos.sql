@@ -6,7 +6,7 @@
 -- parameters: $mtp_frame_step, $history_frames, $future_frames
 with
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

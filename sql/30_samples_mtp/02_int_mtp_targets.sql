@@ -9,15 +9,15 @@
 -- parameters: $history_frames, $future_frames
 with
 
-int_mtp_egos as (
+int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_slots as (
+int_slots as not materialized (
     select * from int_slots
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

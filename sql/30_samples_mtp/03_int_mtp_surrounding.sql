@@ -7,15 +7,15 @@
 -- parameters: $history_frames, $mtp_max_surrounding
 with
 
-int_mtp_targets as (
+int_mtp_targets as not materialized (
     select * from int_mtp_targets
 ),
 
-int_slots as (
+int_slots as not materialized (
     select * from int_slots
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

@@ -6,7 +6,7 @@
 -- parameters: $mtp_min_targets
 with
 
-int_mtp_targets as (
+int_mtp_targets as not materialized (
     select * from int_mtp_targets
 ),
 

@@ -6,15 +6,15 @@
 -- parameters: none
 with
 
-int_sample_anchors as (
+int_sample_anchors as not materialized (
     select * from int_sample_anchors
 ),
 
-int_mtp_targets as (
+int_mtp_targets as not materialized (
     select * from int_mtp_targets
 ),
 
-int_mtp_surrounding as (
+int_mtp_surrounding as not materialized (
     select * from int_mtp_surrounding
 ),
 

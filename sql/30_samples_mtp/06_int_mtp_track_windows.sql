@@ -12,7 +12,7 @@
 --   $future_step_frames
 with
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

@@ -10,15 +10,15 @@
 -- parameters: $history_frames
 with
 
-int_candidates as (
+int_candidates as not materialized (
     select * from int_candidates
 ),
 
-int_slots as (
+int_slots as not materialized (
     select * from int_slots
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

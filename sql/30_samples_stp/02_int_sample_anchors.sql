@@ -5,7 +5,7 @@
 -- parameters: none
 with
 
-int_candidates_judged as (
+int_candidates_judged as not materialized (
     select * from int_candidates_judged
 ),
 

@@ -7,7 +7,7 @@
 -- parameters: $val_size, $test_size, $fallback_val_fraction
 with
 
-int_sample_anchors as (
+int_sample_anchors as not materialized (
     select * from int_sample_anchors
 ),
 

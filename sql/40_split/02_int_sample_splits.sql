@@ -10,11 +10,11 @@
 -- parameters: $split, $seed
 with
 
-int_sample_anchors as (
+int_sample_anchors as not materialized (
     select * from int_sample_anchors
 ),
 
-int_split_sizes as (
+int_split_sizes as not materialized (
     select * from int_split_sizes
 ),
 

@@ -4,11 +4,11 @@
 -- parameters: none
 with
 
-int_candidates_judged as (
+int_candidates_judged as not materialized (
     select * from int_candidates_judged
 ),
 
-int_sample_splits as (
+int_sample_splits as not materialized (
     select * from int_sample_splits
 ),
 

@@ -4,19 +4,19 @@
 -- parameters: none
 with
 
-int_sample_splits as (
+int_sample_splits as not materialized (
     select * from int_sample_splits
 ),
 
-int_mtp_egos as (
+int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_mtp_nodes as (
+int_mtp_nodes as not materialized (
     select * from int_mtp_nodes
 ),
 
-int_mtp_surrounding as (
+int_mtp_surrounding as not materialized (
     select * from int_mtp_surrounding
 ),
 

@@ -14,15 +14,15 @@
 -- parameters: $history_frames, $history_step_frames, $future_frames, $future_step_frames
 with
 
-int_samples as (
+int_samples as not materialized (
     select * from int_samples
 ),
 
-int_slots as (
+int_slots as not materialized (
     select * from int_slots
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 

@@ -12,23 +12,23 @@
 --   $history_frames, $history_step_frames, $future_frames, $future_step_frames
 with
 
-int_mtp_samples as (
+int_mtp_samples as not materialized (
     select * from int_mtp_samples
 ),
 
-int_mtp_nodes as (
+int_mtp_nodes as not materialized (
     select * from int_mtp_nodes
 ),
 
-int_slots as (
+int_slots as not materialized (
     select * from int_slots
 ),
 
-int_tracks_ordered as (
+int_tracks_ordered as not materialized (
     select * from int_tracks_ordered
 ),
 
-int_mtp_track_windows as (
+int_mtp_track_windows as not materialized (
     select * from int_mtp_track_windows
 ),
 
