@@ -9,21 +9,29 @@ import sys
 from dataclasses import dataclass
 
 # Appended to every child: it reports its own peak resident memory (DuckDB's native
-# allocations included, which tracemalloc would miss).
+# allocations included, which tracemalloc would miss) and the CPU seconds it used (on a
+# busy machine wall time mostly measures the wait for a core; CPU time the work).
 _REPORT = """
 import json as _json, resource as _resource
-_result["peak_rss_mb"] = _resource.getrusage(_resource.RUSAGE_SELF).ru_maxrss / 1024
+_usage = _resource.getrusage(_resource.RUSAGE_SELF)
+_result["peak_rss_mb"] = _usage.ru_maxrss / 1024
+_result["cpu_s"] = _usage.ru_utime + _usage.ru_stime
 print(_json.dumps(_result))
 """
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """Wall seconds of the measured work and the child's peak resident memory."""
+    """Wall seconds of the measured work, the child's peak resident memory and CPU seconds."""
 
     seconds: float
     peak_rss_mb: float
     result: dict
+
+    @property
+    def cpu_seconds(self) -> float:
+        """CPU seconds of the whole child (its imports included), user and system."""
+        return float(self.result["cpu_s"])
 
 
 def in_child(code: str) -> Measurement:

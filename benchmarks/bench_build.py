@@ -122,11 +122,16 @@ def main() -> None:
             f" build {built.seconds:.2f} s ({built.result['samples']:,} samples),"
             f" ratio {ratio:.2f}x, peak {built.peak_rss_mb:,.0f} MB, load {load_average()}"
         )
+        print(
+            f"  CPU seconds: floor {floor.cpu_seconds:.2f}, build {built.cpu_seconds:.2f}"
+            f" ({built.cpu_seconds / floor.cpu_seconds:.2f}x)"
+        )
         if before is not None:
             print(
                 f"  baseline: build {before.seconds:.2f} s ({before.seconds / floor.seconds:.2f}x"
                 f" the floor), peak {before.peak_rss_mb:,.0f} MB;"
-                f" now {before.seconds / built.seconds:.2f}x faster"
+                f" now {before.seconds / built.seconds:.2f}x faster;"
+                f" CPU seconds {before.cpu_seconds:.2f} before, {built.cpu_seconds:.2f} now"
             )
             rows.append(
                 GoalRow(

@@ -54,7 +54,7 @@ def main() -> None:
         f" ({size_mb:,.0f} MB)"
     )
     print(f"time: {built.seconds:,.1f} s, {result['samples'] / built.seconds:,.0f} samples/s")
-    print(f"peak memory: {built.peak_rss_mb:,.0f} MB")
+    print(f"peak memory: {built.peak_rss_mb:,.0f} MB, CPU seconds: {built.cpu_seconds:,.1f}")
     print_profile(result)
     row = GoalRow(
         benchmark="mtp build",
