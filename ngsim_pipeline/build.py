@@ -25,8 +25,9 @@ from ngsim_pipeline.shards import write_shards
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
-# DuckDB's working memory; beyond it the in-memory pipeline spills to a scratch folder.
-DUCKDB_MEMORY_LIMIT = "3GB"
+# DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it
+# the in-memory pipeline spills to a scratch folder. Keeps a build's peak under 4 GB.
+DUCKDB_MEMORY_LIMIT_MB = 3000
 
 
 @dataclass(frozen=True)
@@ -54,13 +55,22 @@ class _PhaseClock:
             self.seconds.append((name, time.perf_counter() - started))
 
 
+def _memory_limit_mb() -> int:
+    """DUCKDB_MEMORY_LIMIT_MB, or 80 % of the physical memory if that is less."""
+    try:
+        physical_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2**20
+    except (AttributeError, ValueError, OSError):
+        return DUCKDB_MEMORY_LIMIT_MB
+    return max(256, min(DUCKDB_MEMORY_LIMIT_MB, physical_mb * 8 // 10))
+
+
 def _pipeline_connection(scratch: Path) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB with explicit threads and memory limit, spilling to `scratch`."""
     return duckdb.connect(
         ":memory:",
         config={
             "threads": os.cpu_count() or 1,
-            "memory_limit": DUCKDB_MEMORY_LIMIT,
+            "memory_limit": f"{_memory_limit_mb()}MB",
             "temp_directory": str(scratch),
         },
     )
