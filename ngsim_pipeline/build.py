@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+import re
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,9 +16,10 @@ import duckdb
 import polars as pl
 
 from ngsim_pipeline import __version__
-from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
+from ngsim_pipeline.atomic import discard, partial_dir, publish_dir, remove_dead_leftovers
 from ngsim_pipeline.errors import NgsimError, first_line
 from ngsim_pipeline.guards import check_paths
+from ngsim_pipeline.inspect_db import write_inspect_db
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
@@ -24,23 +29,64 @@ from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
+_SCRATCH = re.compile(r"ngsim-build-(?P<pid>\d+)-\w+")
+# DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it
+# the in-memory pipeline spills to a scratch folder. Keeps a build's peak under 4 GB.
+DUCKDB_MEMORY_LIMIT_MB = 3000
 
 
 @dataclass(frozen=True)
 class BuildResult:
-    """A finished build: where it is, its manifest, relation timings and what ingest found."""
+    """A finished build: its manifest, relation and phase timings and what ingest found."""
 
     out_dir: Path
     manifest: dict[str, Any]
     relation_runs: tuple[RelationRun, ...]
     skipped: tuple[str, ...] = ()  # input files not read, each with the reason
     ingest_report: pl.DataFrame | None = None  # one row per segment, as `ngsim ingest` reports
+    phase_seconds: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
 class _Loaded:
     inputs: list[dict[str, Any]]
     skipped: tuple[str, ...]
+
+
+class _PhaseClock:
+    """Wall seconds of each phase of a build, in the order they ran."""
+
+    def __init__(self) -> None:
+        self.seconds: list[tuple[str, float]] = []
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds.append((name, time.perf_counter() - started))
+
+
+def _memory_limit_mb() -> int:
+    """DUCKDB_MEMORY_LIMIT_MB, or 80 % of the physical memory if that is less."""
+    try:
+        physical_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2**20
+    except (AttributeError, ValueError, OSError):
+        return DUCKDB_MEMORY_LIMIT_MB
+    return max(256, min(DUCKDB_MEMORY_LIMIT_MB, physical_mb * 8 // 10))
+
+
+def _pipeline_connection(scratch: Path) -> duckdb.DuckDBPyConnection:
+    """An in-memory DuckDB with explicit threads and memory limit, spilling to `scratch`."""
+    return duckdb.connect(
+        ":memory:",
+        config={
+            "threads": os.cpu_count() or 1,
+            "memory_limit": f"{_memory_limit_mb()}MB",
+            "temp_directory": str(scratch),
+        },
+    )
 
 
 def is_duckdb_file(path: Path) -> bool:
@@ -227,52 +273,30 @@ def build(
         raise NgsimError(
             f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
         ) from None
+    clock = _PhaseClock()
+    # Spill folders of killed builds (the name holds the pid that made it).
+    remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
     try:
-        con = duckdb.connect(str(staged / INSPECT_DB_NAME))
-        try:
-            loaded = _load(
-                con,
-                inputs,
-                location=location,
-                segment=segment,
-                progress=progress,
-                twin=twin,
-                params=params,
-            )
-            input_files = loaded.inputs
-            relations = materialised_relations(params.task)
-            with step_progress(progress) as bar:
-                task = bar.add_task("build", total=len(relations) + 1, detail="")
-
-                def advance(relation, run: RelationRun) -> None:
-                    bar.update(
-                        task,
-                        advance=1,
-                        detail=f"{run.name}: {run.rows:,} rows in {run.seconds:.1f} s",
+        with tempfile.TemporaryDirectory(prefix=f"ngsim-build-{os.getpid()}-") as scratch:
+            con = _pipeline_connection(Path(scratch))
+            try:
+                with clock.phase("ingest"):
+                    loaded = _load(
+                        con,
+                        inputs,
+                        location=location,
+                        segment=segment,
+                        progress=progress,
+                        twin=twin,
+                        params=params,
                     )
-
-                runs = run_pipeline(con, params, on_relation=advance)
-                bar.update(task, detail="writing shards")
-
-                def window_done(done: int, total: int) -> None:
-                    bar.update(task, detail=f"shards: window {done:,} of {total:,}")
-
-                shards = write_shards(con, staged, params, on_window=window_done)
-                manifest = build_manifest(
-                    con=con,
-                    params=params,
-                    inputs=input_files,
-                    shards=shards,
-                    package_version=__version__,
-                )
-                write_manifest(manifest, staged)
-                bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
-            report = con.sql("select * from ingest_report order by segment").pl()
-            con.execute("checkpoint")
-        finally:
-            con.close()
-        _fsync_tree(staged)
-        publish_dir(staged, target, replace=force)
+                manifest, runs = _run_and_write(con, staged, params, loaded.inputs, progress, clock)
+                report = con.sql("select * from ingest_report order by segment").pl()
+            finally:
+                con.close()
+        with clock.phase("publish"):
+            _fsync_tree(staged)
+            publish_dir(staged, target, replace=force)
     except BaseException:
         discard(staged)
         raise
@@ -282,7 +306,53 @@ def build(
         relation_runs=tuple(runs),
         skipped=loaded.skipped,
         ingest_report=report,
+        phase_seconds=tuple(clock.seconds),
     )
+
+
+def _run_and_write(
+    con: duckdb.DuckDBPyConnection,
+    staged: Path,
+    params: BuildParams,
+    input_files: list[dict[str, Any]],
+    progress: bool,
+    clock: _PhaseClock,
+) -> tuple[dict[str, Any], list[RelationRun]]:
+    """Run the relations, write shards, manifest and `inspect.duckdb` into `staged`."""
+    relations = materialised_relations(params.task)
+    with step_progress(progress) as bar:
+        task = bar.add_task("build", total=len(relations) + 2, detail="")
+
+        def advance(relation, run: RelationRun) -> None:
+            bar.update(
+                task,
+                advance=1,
+                detail=f"{run.name}: {run.rows:,} rows in {run.seconds:.1f} s",
+            )
+
+        with clock.phase("relations"):
+            runs = run_pipeline(con, params, on_relation=advance)
+        bar.update(task, detail="writing shards")
+
+        def window_done(done: int, total: int) -> None:
+            bar.update(task, detail=f"shards: window {done:,} of {total:,}")
+
+        with clock.phase("shards"):
+            shards = write_shards(con, staged, params, on_window=window_done)
+        with clock.phase("manifest"):
+            manifest = build_manifest(
+                con=con,
+                params=params,
+                inputs=input_files,
+                shards=shards,
+                package_version=__version__,
+            )
+            write_manifest(manifest, staged)
+        bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written; {INSPECT_DB_NAME}")
+        with clock.phase(INSPECT_DB_NAME):
+            write_inspect_db(con, staged / INSPECT_DB_NAME, params.task)
+        bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
+    return manifest, runs
 
 
 def _fsync_tree(folder: Path) -> None:
