@@ -2,7 +2,7 @@
 
 One epoch of GR on the CPU over the same training samples, two ways:
 
-- **shards**: this project's loader, ``model.data.StarGraphLoader`` (whole-build tensors,
+- **shards**: this project's loader, ``model.stp.data.StarGraphLoader`` (whole-build tensors,
   one vectorised gather and ``edge_index`` per batch);
 - **per-sample files**: the released code's way, one ``torch.save`` file per sample read
   by a ``torch_geometric.data.Dataset`` through ``torch_geometric.loader.DataLoader``
@@ -26,9 +26,9 @@ from pathlib import Path
 
 import torch
 
-from model.data import StarGraphLoader, StarGraphShards
 from model.metrics import weighted_mse
 from model.networks import GNNRNN
+from model.stp.data import StarGraphLoader, StarGraphShards
 
 
 def make_build(workdir: Path, minutes: float) -> Path:

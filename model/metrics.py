@@ -53,9 +53,10 @@ def horizon_steps(
 
 
 class RmseAccumulator:
-    r"""``RMSE(t) = sqrt(mean over samples of (dx^2 + dy^2))`` in metres, batch by batch.
+    r"""``RMSE(t) = sqrt(mean over targets of (dx^2 + dy^2))`` in metres, batch by batch.
 
     Sums are kept in float64 on the CPU so that the result does not depend on batching.
+    With a mask, each step's mean is over the targets whose future has that step.
 
     Args:
         num_steps (int): Future steps :math:`T_f`.
@@ -64,18 +65,23 @@ class RmseAccumulator:
     def __init__(self, num_steps: int) -> None:
         self.num_steps = num_steps
         self.sum_sq = torch.zeros(num_steps, dtype=torch.float64)
-        self.count = 0
+        self.count = torch.zeros(num_steps, dtype=torch.float64)
 
-    def update(self, pred: Tensor, fut: Tensor) -> None:
-        """Add a batch of predictions ``(B, T_f, 2)`` and ground truths, in ft."""
-        self.sum_sq += squared_error(pred.detach().double(), fut.double()).sum(dim=0).cpu()
-        self.count += int(pred.shape[0])
+    def update(self, pred: Tensor, fut: Tensor, mask: Tensor | None = None) -> None:
+        """Add predictions ``(M, T_f, 2)`` and ground truths in ft; ``mask`` ``(M, T_f)``."""
+        sq = squared_error(pred.detach().double(), fut.double()).cpu()
+        if mask is None:
+            self.sum_sq += sq.sum(dim=0)
+            self.count += sq.shape[0]
+        else:
+            keep = mask.cpu().to(torch.bool)
+            self.sum_sq += torch.where(keep, sq, torch.zeros_like(sq)).sum(dim=0)
+            self.count += keep.sum(dim=0).double()
 
     def compute(self) -> Tensor:
-        """RMSE per future step, metres, shape :math:`(T_f,)` (NaN before any update)."""
-        if self.count == 0:
-            return torch.full((self.num_steps,), float("nan"), dtype=torch.float64)
+        """RMSE per future step, metres, shape :math:`(T_f,)` (NaN where nothing was added)."""
         return (self.sum_sq / self.count).sqrt() * FT_TO_M
 
     def __repr__(self) -> str:
-        return f"{self.__class__.__name__}({self.num_steps}, count={self.count})"
+        most = int(self.count.max()) if self.num_steps else 0
+        return f"{self.__class__.__name__}({self.num_steps}, count={most})"

@@ -1,9 +1,10 @@
-"""Run-folder helpers shared by STP and MTP training: atomic files, metrics, seeds."""
+"""Run-folder helpers shared by every task: config, atomic files, metrics, seeds, resuming."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,6 +14,7 @@ from typing import Any
 
 import torch
 
+from model.errors import ModelError
 from model.metrics import HORIZONS_S
 
 #: What a run folder holds; one stopped before its first last.pt is started afresh.
@@ -23,11 +25,52 @@ METRIC_FIELDS = (
     "val_loss",
     *(f"val_rmse_{h}s" for h in HORIZONS_S),
     "samples_per_s",
+    "targets_per_s",
     "data_share",
     "epoch_s",
 )
-#: MTP runs also count targets per second (a sample holds up to eight).
-MTP_METRIC_FIELDS = (*METRIC_FIELDS[:-2], "targets_per_s", *METRIC_FIELDS[-2:])
+#: What a config key meant in run folders written before the key existed.
+LEGACY_DEFAULTS: dict[str, Any] = {"task": "stp"}
+
+
+def read_config(run: Path) -> dict[str, Any]:
+    """The run's ``config.json`` (a one-line ModelError when it is missing or broken)."""
+    path = run / "config.json"
+    if not path.is_file():
+        raise ModelError(f"{run}: not a run folder (no config.json)")
+    try:
+        config = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read ({exc})") from None
+    if not isinstance(config, dict):
+        raise ModelError(f"{path}: expected a JSON object")
+    for key in ("model", "future_points"):
+        if key not in config:
+            raise ModelError(f"{path}: no {key!r} key (not written by `ngsim train`?)")
+    return {**LEGACY_DEFAULTS, **config}
+
+
+def data_for_config(data_dir: Path, run: Path) -> dict[str, str]:
+    """How a run records its build: relative to the run folder, and absolute as a fallback."""
+    build = data_dir.resolve()
+    return {"data": os.path.relpath(build, run.resolve()), "data_absolute": str(build)}
+
+
+def build_of(run: Path, config: dict[str, Any]) -> Path:
+    """The build a run was trained on: found relative to the run, else at its absolute path."""
+    tried = []
+    for key, base in (("data", run), ("data_absolute", Path("/"))):
+        if config.get(key):
+            path = (base / config[key]).resolve()
+            if (path / "manifest.json").is_file():
+                return path
+            tried.append(str(path))
+    raise ModelError(
+        f"{run}: its build is not at {' nor '.join(tried) or '(no path recorded)'}; "
+        "give it with --data DIR"
+    )
 
 
 def epoch_generator(seed: int, epoch: int) -> torch.Generator:
@@ -133,7 +176,7 @@ class RunState:
 
 def resume_or_start(
     run: Path,
-    config: Any,
+    config: dict[str, Any],
     resume_keys: tuple[str, ...],
     data_dir: Any,
     net: torch.nn.Module,
@@ -145,13 +188,11 @@ def resume_or_start(
     A run resumes only with the options it started with (``resume_keys`` of ``config``) and
     on the same build; anything else is a ModelError, so no run mixes two set-ups.
     """
-    from model.errors import ModelError
-
     last_path = run / "last.pt"
     if last_path.is_file():
         state = torch.load(last_path, map_location=device, weights_only=True)
-        old = state["config"]
-        changed = [k for k in resume_keys if old.get(k) != getattr(config, k)]
+        old = {**LEGACY_DEFAULTS, **state["config"]}
+        changed = [k for k in resume_keys if old.get(k) != config[k]]
         if changed == ["data_manifest_sha256"]:
             raise ModelError(
                 f"{run}: the build in {data_dir} changed since this run started "

@@ -10,8 +10,8 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from model.data import StarGraphLoader, StarGraphShards
 from model.errors import ModelError
+from model.stp.data import StarGraphLoader, StarGraphShards
 from tests.shard_factory import write_build
 
 

@@ -9,11 +9,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from model.data import StarGraphLoader, StarGraphShards
 from model.errors import ModelError
-from model.evaluate import load_run, predict
+from model.evaluate import load_run
 from model.metrics import weighted_mse
 from model.networks import GNNRNN
+from model.results import predict
+from model.stp.data import StarGraphLoader, StarGraphShards
+from model.stp.task import StpTask
 from model.train import train
 from tests.shard_factory import (
     one_thread,  # noqa: F401  (fixture)
@@ -98,7 +100,7 @@ def test_checkpoint_round_trip(build: Path, tmp_path: Path) -> None:
     assert config["best_epoch"] == result.best_epoch
     data = StarGraphShards(build).data
     loader = StarGraphLoader(data, data.split_index("val"), 64)
-    rmse = predict(net, loader, torch.device("cpu")).rmse_m()
+    rmse = predict(StpTask(), net, loader, torch.device("cpu")).rmse_m()
     best = result.history[result.best_epoch - 1]
     assert rmse[-1].item() == pytest.approx(best["val_rmse_5s"], rel=1e-6)
     assert rmse[1].item() == pytest.approx(best["val_rmse_1s"], rel=1e-6)

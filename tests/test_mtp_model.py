@@ -13,13 +13,15 @@ import pytest
 import torch
 
 from model.errors import ModelError
+from model.evaluate import evaluate, load_run
 from model.metrics import FT_TO_M, weighted_mse
 from model.mtp.data import MtpLoader, MtpShards, is_mtp_build
-from model.mtp.evaluate import MtpPredictions, evaluate_mtp, load_mtp_run, predict_mtp
 from model.mtp.graph import collate_mtp, mtp_edge_index
 from model.mtp.network import MtpGNNRNN
-from model.mtp.plots import plot_mtp
-from model.mtp.train import train_mtp
+from model.mtp.task import MtpTask
+from model.plots import plot
+from model.results import Predictions, predict
+from model.train import train
 from tests.reference.mtp_reference import mtp_edges
 from tests.shard_factory import write_build
 
@@ -58,7 +60,7 @@ def data(build: Path):
 
 @pytest.fixture(scope="module")
 def run(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return train_mtp(build, tmp_path_factory.mktemp("runs") / "gr", epochs=2, batch_size=16).run
+    return train(build, tmp_path_factory.mktemp("runs") / "gr", epochs=2, batch_size=16).run
 
 
 def _scores(run: Path) -> list[dict[str, str]]:
@@ -193,14 +195,14 @@ def test_loss_and_rmse_by_hand() -> None:
     pred = torch.tensor([[[1.0, 2.0], [0.0, 4.0]], [[3.0, 0.0], [1.0, 1.0]]])
     # loss: mean of 20 dx^2 + 0.5 dy^2 over the 4 (target, step) cells
     assert float(weighted_mse(pred, fut)) == pytest.approx((22 + 8 + 180 + 20.5) / 4)
-    p = MtpPredictions(pred, fut, torch.tensor([0, 0]), torch.tensor([1, 2]))
+    p = Predictions(pred, fut, torch.tensor([0, 0]), torch.tensor([1, 2]))
     rmse = p.rmse_m()
     assert rmse[0].item() == pytest.approx(math.sqrt((5 + 9) / 2) * FT_TO_M)
     assert rmse[1].item() == pytest.approx(math.sqrt((16 + 2) / 2) * FT_TO_M)
 
 
 def test_constant_velocity_row_by_hand(data, build: Path) -> None:
-    ev = evaluate_mtp([], data_dir=build, split="val")
+    ev = evaluate([], build, split="val")
     assert [r.label for r in ev.results] == ["CV"]
     val = data.split_index("val").numpy()
     hist, fut = data.hist.numpy()[val].astype(np.float64), data.fut.numpy()[val]
@@ -258,30 +260,30 @@ def test_run_folder_same_seed_same_numbers(build: Path, run: Path, tmp_path: Pat
     config = json.loads((run / "config.json").read_text())
     assert (config["task"], config["model"], config["parameters"]) == ("mtp", "gr", 88_562)
     assert config["train_targets"] > config["train_samples"] > 0
-    again = train_mtp(build, tmp_path / "again", epochs=2, batch_size=16)
-    other = train_mtp(build, tmp_path / "other", epochs=2, batch_size=16, seed=1)
+    again = train(build, tmp_path / "again", epochs=2, batch_size=16)
+    other = train(build, tmp_path / "other", epochs=2, batch_size=16, seed=1)
     assert _scores(run) == _scores(again.run) != _scores(other.run)
     rows = _scores(run)
     assert float(rows[1]["train_loss"]) < float(rows[0]["train_loss"])
 
 
 def test_resume_continues_as_if_never_stopped(build: Path, run: Path, tmp_path: Path) -> None:
-    train_mtp(build, tmp_path / "resumed", epochs=1, batch_size=16)
-    resumed = train_mtp(build, tmp_path / "resumed", epochs=2, batch_size=16)
+    train(build, tmp_path / "resumed", epochs=1, batch_size=16)
+    resumed = train(build, tmp_path / "resumed", epochs=2, batch_size=16)
     assert resumed.resumed_from == 1 and resumed.epochs_done == 2
     assert _scores(resumed.run) == _scores(run)
     with pytest.raises(ModelError, match="batch_size=16"):
-        train_mtp(build, tmp_path / "resumed", epochs=3, batch_size=8)
+        train(build, tmp_path / "resumed", epochs=3, batch_size=8)
 
 
 def test_checkpoint_round_trip_and_evaluation(build: Path, run: Path, data) -> None:
-    net, config = load_mtp_run(run)
+    net, config = load_run(run)
     best = torch.load(run / "best.pt", weights_only=True)
     assert config["best_epoch"] == best["epoch"]
     assert all(torch.equal(net.state_dict()[k], v) for k, v in best["model"].items())
-    ev = evaluate_mtp([run])
+    ev = evaluate([run])
     assert [r.label for r in ev.results] == ["GR", "CV"] and ev.split == "val"
-    p = predict_mtp(net, MtpLoader(data, data.split_index("val"), 7), torch.device("cpu"))
+    p = predict(MtpTask(), net, MtpLoader(data, data.split_index("val"), 7), torch.device("cpu"))
     # the table's row is the best epoch's validation RMSE, whatever the batching
     assert ev.results[0].rmse_m == pytest.approx(p.rmse_m()[[1, 3, 5, 7, 9]].tolist(), rel=1e-5)
     history = torch.load(run / "last.pt", weights_only=True)["history"]
@@ -302,18 +304,18 @@ def test_stp_runs_and_devices_are_refused(build: Path, tmp_path: Path) -> None:
     (stp_run / "config.json").write_text(json.dumps({"model": "gr", "future_points": 10}))
     (stp_run / "best.pt").write_bytes(b"")
     with pytest.raises(ModelError, match="'stp' run"):
-        evaluate_mtp([stp_run])
+        evaluate([stp_run], build)
     if not torch.cuda.is_available():
         with pytest.raises(ModelError, match="CUDA is not available"):
-            train_mtp(build, tmp_path / "cuda", epochs=1, device="cuda")
+            train(build, tmp_path / "cuda", epochs=1, device="cuda")
     with pytest.raises(ModelError, match="expected cpu or cuda"):
-        evaluate_mtp([], data_dir=build, device="tpu")
+        evaluate([], build, device="tpu")
 
 
 def test_plot_writes_scenes_and_curves(build: Path, run: Path, tmp_path: Path) -> None:
-    paths = plot_mtp([run], tmp_path / "plots", num_scenes=2)
-    assert [p.name for p in paths] == ["mtp-scenes.png", "mtp-curves.png"]
+    paths = plot([run], tmp_path / "plots", kinds=["scenes", "curves"], num_scenes=2)
+    assert sorted(p.name for p in paths) == ["mtp-curves.png", "mtp-scenes.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    again = plot_mtp([run], tmp_path / "again", num_scenes=2)
-    assert again[0].read_bytes() == paths[0].read_bytes()
+    again = plot([run], tmp_path / "again", kinds=["scenes"], num_scenes=2)
+    assert again[0].read_bytes() == (tmp_path / "plots" / "mtp-scenes.png").read_bytes()

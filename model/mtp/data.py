@@ -1,13 +1,12 @@
 r"""Loading ``ngsim build --task mtp`` shards (docs/mtp.md, "Arrays") straight into tensors.
 
-As :mod:`model.data` does for STP: each fixed-size list column goes pyarrow -> numpy ->
+As :mod:`model.stp.data` does for STP: each fixed-size list column goes pyarrow -> numpy ->
 torch as one array, with no Python object per sample; :class:`MtpLoader` cuts the
 whole-build tensors into batches of graphs (:func:`model.mtp.graph.collate_mtp`).
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -16,9 +15,17 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from model.data import FRAMES_PER_SECOND
+from model.arrow import check_splits, column_codes, column_tensor, read_table
 from model.errors import ModelError
 from model.mtp.graph import MtpBatch, collate_mtp
+from model.shards import (
+    check_points,
+    check_task,
+    manifest_task,
+    read_manifest,
+    shard_files,
+    step_seconds,
+)
 from model.typing import StrPath
 
 #: Target positions 1-8 (the ego's slots) and the rows of ``node_slots`` (the ego, then them).
@@ -116,39 +123,18 @@ class MtpTensors:
         return replace(self, **changes)
 
 
-def _manifest_path(root: StrPath) -> Path:
-    return Path(root) / "manifest.json"
-
-
 def is_mtp_build(data_dir: StrPath) -> bool:
     """True when ``data_dir/manifest.json`` says ``"task": "mtp"`` (False if unreadable)."""
     try:
-        manifest = json.loads(_manifest_path(data_dir).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return manifest_task(read_manifest(data_dir)) == "mtp"
+    except ModelError:
         return False
-    return isinstance(manifest, dict) and manifest.get("task") == "mtp"
 
 
 def read_mtp_manifest(root: StrPath) -> dict[str, Any]:
     """The parsed ``manifest.json`` of an MTP build folder (ModelError otherwise)."""
-    path = _manifest_path(root)
-    if not Path(root).is_dir():
-        raise ModelError(f"{root}: not a build folder (no such directory)")
-    if not path.is_file():
-        raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    if manifest.get("schema_version") != 1:
-        raise ModelError(
-            f"{path}: schema_version is {manifest.get('schema_version')!r}, expected 1"
-        )
-    if manifest.get("task", "stp") != "mtp":
-        raise ModelError(
-            f"{path}: task is {manifest.get('task', 'stp')!r}; MTP needs a build made with "
-            "`ngsim build --task mtp`"
-        )
+    manifest = read_manifest(root)
+    check_task(root, manifest, "mtp", "a build made with `ngsim build --task mtp`")
     return manifest
 
 
@@ -224,70 +210,38 @@ class MtpShards:
         self.data = self.process()
 
     @property
-    def raw_file_names(self) -> list[str]:
-        """The shard files, in order."""
-        names = sorted(p.name for p in self.root.glob("part-*.parquet"))
-        if not names:
-            raise ModelError(f"{self.root}: no part-NNNNN.parquet shards")
-        return names
+    def raw_paths(self) -> list[Path]:
+        """The shard files, in order (:func:`model.shards.shard_files`)."""
+        return shard_files(self.root)
 
     def process(self) -> MtpTensors:
         """Read every shard into one :class:`MtpTensors`."""
         import numpy as np
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         tables, shape = [], None
-        for name in self.raw_file_names:
-            path = self.root / name
-            try:
-                table = pq.read_table(path)
-            except (OSError, pa.ArrowException) as exc:
-                raise ModelError(f"{path}: cannot read as Parquet ({exc})") from None
+        for path in self.raw_paths:
+            table = read_table(path, (*_REQUIRED, *_OPTIONAL))
             this = _check_columns(path, table.schema, pa)
             if shape is not None and this != shape:
                 raise ModelError(f"{path}: (nodes, history, future) {this}, earlier {shape}")
             shape = this
-            tables.append(
-                table.select([c for c in (*_REQUIRED, *_OPTIONAL) if c in table.schema.names])
-            )
+            tables.append(table)
         try:
             table = pa.concat_tables(tables)
         except pa.ArrowInvalid as exc:
             raise ModelError(f"{self.root}: shards disagree on their schema ({exc})") from None
         assert shape is not None
         nodes, t_h, t_f = shape
-        params = self.manifest.get("params", {})
-        for key, width in (("history_points", t_h), ("future_points", t_f)):
-            if key in params and int(params[key]) != width:
-                raise ModelError(
-                    f"{self.root / 'manifest.json'}: params.{key} is {params[key]} but the "
-                    f"shards hold {width} points"
-                )
-
-        def values(name: str, dtype: Any) -> np.ndarray:
-            # one writable buffer per column (arrow memory is read-only), never one per sample
-            column = table.column(name).combine_chunks()
-            if pa.types.is_fixed_size_list(column.type):
-                column = column.flatten()
-            return np.array(column.to_numpy(zero_copy_only=False), dtype=dtype, copy=True)
-
-        def codes(name: str) -> tuple[Tensor, tuple[str, ...]]:
-            encoded = table.column(name).combine_chunks().dictionary_encode()
-            names = tuple(str(v) for v in encoded.dictionary.to_pylist())
-            return torch.from_numpy(encoded.indices.to_numpy().astype(np.int64)), names
+        check_points(self.root, self.manifest, t_h, t_f)
+        history_step_s, future_step_s = step_seconds(self.manifest)
 
         def tensor(name: str, dtype: Any, *shape: int) -> Tensor:
-            return torch.from_numpy(values(name, dtype).reshape(b, *shape))
+            return column_tensor(table, name, dtype, *shape)
 
-        b = table.num_rows
-        segment, segment_names = codes("segment")
-        split, split_names = codes("split")
-        unknown = set(split_names) - {"train", "val", "test"}
-        if unknown:
-            raise ModelError(
-                f"{self.root}, column split: values {sorted(unknown)} (expected train, val, test)"
-            )
+        segment, segment_names = column_codes(table, "segment")
+        split, split_names = column_codes(table, "split")
+        check_splits(self.root, split_names)
         names = table.schema.names
         optional: dict[str, Tensor] = {}
         if "node_role" in names:
@@ -311,8 +265,8 @@ class MtpShards:
             segment_names=segment_names,
             split=split,
             split_names=split_names,
-            history_step_s=float(params.get("history_step_frames", 2)) / FRAMES_PER_SECOND,
-            future_step_s=float(params.get("future_step_frames", 5)) / FRAMES_PER_SECOND,
+            history_step_s=history_step_s,
+            future_step_s=future_step_s,
             **optional,
         )
         _check_values(self.root, data)

@@ -36,6 +36,18 @@ class MtpBatch:
     target_sample: Tensor
     target_position: Tensor
     rows: Tensor | None = None
+    #: Every future step of a present target is present in MTP.
+    y_mask: None = None
+
+    @property
+    def target_rows(self) -> Tensor:
+        """Row number in the build of each target's sample (its batch index without rows)."""
+        return self.target_sample if self.rows is None else self.rows[self.target_sample]
+
+    @property
+    def target_slot(self) -> Tensor:
+        """Each target's position 1-8 (:class:`model.task.TaskBatch`)."""
+        return self.target_position
 
     @property
     def num_graphs(self) -> int:

@@ -1,34 +1,21 @@
-"""MTP scenes like the paper's Fig. 4 (and the runs' training curves) as PNG files."""
+"""MTP scenes like the paper's Fig. 4: the ego, its targets and their futures."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import torch
 from torch import Tensor
 
 from model.errors import ModelError
-from model.mtp.data import NUM_CENTRES, MtpShards, MtpTensors
-from model.mtp.evaluate import evaluate_mtp
+from model.mtp.data import NUM_CENTRES, MtpTensors
+from model.plotstyle import TRUTH_COLOUR, colour_of, line_style, pyplot, save_png
 from model.typing import StrPath
 
-EGO_COLOUR = "#1f77b4"
-TRUTH_COLOUR = "#2ca02c"
-#: Prediction colour per model: the paper's dashed blue for GR.
-PRED_COLOURS = {"gr": "#1f77b4", "g": "#9467bd", "r": "#d62728", "cv": "#7f7f7f"}
+EGO_COLOUR = colour_of("gr")
 #: How far a target must move sideways in 5 s to count as changing lane (half a lane), ft.
 LANE_CHANGE_FT = 6.0
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only, no display
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def mtp_lane_centres(data: MtpTensors) -> dict[int, float]:
@@ -111,7 +98,7 @@ def plot_mtp_scenes(
             as ``data.fut`` (:meth:`model.mtp.evaluate.MtpPredictions.dense`).
         path: The PNG file to write.
     """
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch, Rectangle
 
@@ -219,8 +206,8 @@ def plot_mtp_scenes(
                 ax.plot(
                     p[:, 1] + oy,
                     p[:, 0] + ox,
-                    color=PRED_COLOURS.get(model, "#333333"),
-                    linestyle=(0, (4, 2)) if model != "cv" else ":",
+                    **line_style(model),
+                    markersize=2,
                     linewidth=1.2,
                     zorder=5,
                 )
@@ -248,14 +235,7 @@ def plot_mtp_scenes(
     ]
     for label, (model, _) in predictions.items():
         handles.append(
-            Line2D(
-                [],
-                [],
-                color=PRED_COLOURS.get(model, "#333333"),
-                linestyle=(0, (4, 2)) if model != "cv" else ":",
-                linewidth=1.4,
-                label=f"{label} prediction",
-            )
+            Line2D([], [], **line_style(model), linewidth=1.4, label=f"{label} prediction")
         )
     fig.legend(
         handles=handles,
@@ -264,7 +244,7 @@ def plot_mtp_scenes(
         frameon=False,
         fontsize=7.5,
     )
-    return _save(fig, plt, path)
+    return save_png(fig, path)
 
 
 def _lanes_of(
@@ -296,48 +276,3 @@ def spacing_of(centres: dict[int, float]) -> float:
     ids = sorted(centres)
     gaps = [centres[b] - centres[a] for a, b in zip(ids, ids[1:], strict=False)]
     return float(torch.tensor(gaps).median()) if gaps else 12.0
-
-
-def _save(fig: Any, plt: Any, path: StrPath) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # no timestamp or software name in the PNG, so the same inputs give the same bytes
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
-    return path
-
-
-def plot_mtp(
-    runs: Sequence[StrPath],
-    out_dir: StrPath,
-    data_dir: StrPath | None = None,
-    num_scenes: int = 4,
-    device: str = "cpu",
-    split: str | None = None,
-) -> list[Path]:
-    """Write ``mtp-scenes.png`` (and ``mtp-curves.png`` when runs are given) to ``out_dir``.
-
-    Args:
-        runs: MTP run folders; each run's predictions are drawn (dashed). With none, the
-            constant-velocity baseline's (dotted) are, on ``data_dir``.
-        out_dir: Where the PNG files go.
-        data_dir: The MTP build; by default the one the runs were trained on.
-        num_scenes: Panels in ``mtp-scenes.png``.
-        device: ``cpu`` or ``cuda``.
-        split: The split to draw from (default: ``test`` if present, else ``val``).
-    """
-    if num_scenes < 1:
-        raise ModelError(f"--num-scenes must be at least 1, got {num_scenes}")
-    if not runs and data_dir is None:
-        raise ModelError("give at least one run folder or --data DIR")
-    out = Path(out_dir)
-    ev = evaluate_mtp(list(runs), data_dir, split, device=device, baseline=not runs)
-    data = MtpShards(ev.data).data
-    rows = pick_mtp_scenes(data, data.split_index(ev.split), num_scenes)
-    predictions = {r.label: (r.model, r.predictions.dense(data)) for r in ev.results}
-    written = [plot_mtp_scenes(data, rows, predictions, out / "mtp-scenes.png")]
-    if runs:
-        from model.plots import plot_curves
-
-        written.append(plot_curves(list(runs), out / "mtp-curves.png"))
-    return written

@@ -21,6 +21,9 @@ class StarBatch:
         - ``batch`` :math:`(N,)` graph of each node; ``ptr`` :math:`(B + 1,)` first node of each
         - ``y`` :math:`(B, T_f, 2)` the targets' futures
         - ``rows`` :math:`(B,)` the samples' row numbers in the build (or :obj:`None`)
+
+    One target per sample: ``num_targets`` is ``num_graphs``, ``target_rows`` is ``rows``
+    and ``target_slot`` is 0 (:class:`model.task.TaskBatch`).
     """
 
     x: Tensor
@@ -29,11 +32,30 @@ class StarBatch:
     ptr: Tensor
     y: Tensor
     rows: Tensor | None = None
+    #: Every future step is present in STP.
+    y_mask: None = None
 
     @property
     def num_graphs(self) -> int:
         """Number of samples ``B``."""
         return int(self.ptr.numel()) - 1
+
+    @property
+    def num_targets(self) -> int:
+        """One target per sample."""
+        return self.num_graphs
+
+    @property
+    def target_rows(self) -> Tensor:
+        """Row number of each target's sample (``arange(B)`` when ``rows`` is not known)."""
+        if self.rows is None:
+            return torch.arange(self.num_graphs, device=self.ptr.device)
+        return self.rows
+
+    @property
+    def target_slot(self) -> Tensor:
+        """The target is slot 0 of its sample."""
+        return torch.zeros(self.num_graphs, dtype=torch.long, device=self.ptr.device)
 
     @property
     def target_index(self) -> Tensor:

@@ -1,15 +1,14 @@
-r"""Loading ``ngsim build`` shards (SPEC §5) straight into tensors.
+r"""Loading STP ``ngsim build`` shards (SPEC §5) straight into tensors.
 
 Each fixed-size list column goes pyarrow -> numpy -> torch as one array: there is no
 Python object per sample. :class:`StarGraphShards` follows the shape of a PyG dataset
 (``raw_file_names``, ``processed_file_names``, ``process()``, ``pre_transform``) but keeps
 whole-split tensors; :class:`StarGraphLoader` cuts them into batches of star graphs
-(:func:`model.graph.collate_star_graphs`).
+(:func:`model.stp.graph.collate_star_graphs`).
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -18,12 +17,11 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from model.arrow import check_splits, column_codes, column_values, read_table
 from model.errors import ModelError
-from model.graph import StarBatch, collate_star_graphs
+from model.shards import check_points, check_task, read_manifest, shard_files, step_seconds
+from model.stp.graph import StarBatch, collate_star_graphs
 from model.typing import StrPath
-
-#: NGSIM records at 10 Hz.
-FRAMES_PER_SECOND = 10.0
 
 # column -> (element type name as pyarrow prints it, width in units of the slot count or None)
 _REQUIRED = ("segment", "target_id", "frame", "split", "slot_ids", "hist", "hist_mask", "fut")
@@ -98,26 +96,6 @@ class ShardTensors:
         return replace(self, **changes)
 
 
-def read_manifest(root: StrPath) -> dict[str, Any]:
-    """The parsed ``manifest.json`` of a build folder."""
-    path = Path(root) / "manifest.json"
-    if not Path(root).is_dir():
-        raise ModelError(f"{root}: not a build folder (no such directory)")
-    if not path.is_file():
-        raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    if manifest.get("schema_version") != 1:
-        raise ModelError(
-            f"{path}: schema_version is {manifest.get('schema_version')!r}, expected 1"
-        )
-    if manifest.get("task", "stp") != "stp":
-        raise ModelError(f"{path}: task is {manifest.get('task')!r}; the model reads 'stp' builds")
-    return manifest
-
-
 class StarGraphShards:
     r"""The STP samples of one ``ngsim build`` folder, as whole tensors.
 
@@ -139,15 +117,18 @@ class StarGraphShards:
         self.root = Path(root)
         self.pre_transform = pre_transform
         self.manifest = read_manifest(self.root)
+        check_task(self.root, self.manifest, "stp", "a build made with `ngsim build`")
         self.data = self.process()
 
     @property
+    def raw_paths(self) -> list[Path]:
+        """The shard files, in order (:func:`model.shards.shard_files`)."""
+        return shard_files(self.root)
+
+    @property
     def raw_file_names(self) -> list[str]:
-        """The shard files, in order."""
-        names = sorted(p.name for p in self.root.glob("part-*.parquet"))
-        if not names:
-            raise ModelError(f"{self.root}: no part-NNNNN.parquet shards")
-        return names
+        """The shard files' names, in order."""
+        return [p.name for p in self.raw_paths]
 
     @property
     def processed_file_names(self) -> list[str]:
@@ -158,19 +139,13 @@ class StarGraphShards:
         """Read every shard into one :class:`ShardTensors`."""
         import numpy as np
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         tables = []
-        for name in self.raw_file_names:
-            path = self.root / name
-            try:
-                table = pq.read_table(path)
-            except (OSError, pa.ArrowException) as exc:
-                raise ModelError(f"{path}: cannot read as Parquet ({exc})") from None
+        paths = self.raw_paths
+        for path in paths:
+            table = read_table(path, (*_REQUIRED, *_OPTIONAL))
             _check_columns(path, table.schema, pa)
-            tables.append(
-                table.select([c for c in (*_REQUIRED, *_OPTIONAL) if c in table.schema.names])
-            )
+            tables.append(table)
         try:
             table = pa.concat_tables(tables)
         except pa.ArrowInvalid as exc:
@@ -181,39 +156,19 @@ class StarGraphShards:
         fut_width = table.schema.field("fut").type.list_size
         if hist_width % (2 * slots) or fut_width % 2:
             raise ModelError(
-                f"{self.root / self.raw_file_names[0]}, column hist: {hist_width} values is not "
-                f"slots ({slots}) x points x 2"
+                f"{paths[0]}, column hist: {hist_width} values is not slots ({slots}) x points x 2"
             )
-        params = self.manifest.get("params", {})
         t_h, t_f = hist_width // (2 * slots), fut_width // 2
-        for key, width in (("history_points", t_h), ("future_points", t_f)):
-            if key in params and int(params[key]) != width:
-                raise ModelError(
-                    f"{self.root / 'manifest.json'}: params.{key} is {params[key]} but the "
-                    f"shards hold {width} points"
-                )
+        check_points(self.root, self.manifest, t_h, t_f)
+        history_step_s, future_step_s = step_seconds(self.manifest)
 
         def values(name: str, dtype: Any) -> np.ndarray:
-            # one buffer per column; flatten() honours slice offsets; the copy makes it
-            # writable (arrow memory is read-only), once per column, not per sample
-            column = table.column(name).combine_chunks()
-            if pa.types.is_fixed_size_list(column.type):
-                column = column.flatten()
-            return np.array(column.to_numpy(zero_copy_only=False), dtype=dtype, copy=True)
-
-        def codes(name: str) -> tuple[Tensor, tuple[str, ...]]:
-            encoded = table.column(name).combine_chunks().dictionary_encode()
-            names = tuple(str(v) for v in encoded.dictionary.to_pylist())
-            return torch.from_numpy(encoded.indices.to_numpy().astype(np.int64)), names
+            return column_values(table, name, dtype)
 
         n = table.num_rows
-        segment, segment_names = codes("segment")
-        split, split_names = codes("split")
-        unknown = set(split_names) - {"train", "val", "test"}
-        if unknown:
-            raise ModelError(
-                f"{self.root}, column split: values {sorted(unknown)} (expected train, val, test)"
-            )
+        segment, segment_names = column_codes(table, "segment")
+        split, split_names = column_codes(table, "split")
+        check_splits(self.root, split_names)
         optional: dict[str, Tensor] = {}
         if "lc_frame" in table.schema.names:
             optional["lc_frame"] = torch.from_numpy(values("lc_frame", np.int32))
@@ -240,8 +195,8 @@ class StarGraphShards:
             segment_names=segment_names,
             split=split,
             split_names=split_names,
-            history_step_s=float(params.get("history_step_frames", 2)) / FRAMES_PER_SECOND,
-            future_step_s=float(params.get("future_step_frames", 5)) / FRAMES_PER_SECOND,
+            history_step_s=history_step_s,
+            future_step_s=future_step_s,
             **optional,
         )
         if self.pre_transform is not None:

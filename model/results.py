@@ -1,0 +1,186 @@
+"""Predictions and tables, the same for every task: what evaluation returns and plots read."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from model.errors import ModelError
+from model.metrics import FT_TO_M, RmseAccumulator
+from model.task import BatchLoader, Task, TaskData
+
+#: How the tables and the plots name each model.
+LABELS = {"gr": "GR", "g": "G", "r": "R", "cv": "CV"}
+
+
+def label_of(model: str) -> str:
+    """How the tables and the plots name ``model``."""
+    return LABELS.get(model, model.upper())
+
+
+@dataclass(frozen=True)
+class Predictions:
+    r"""A model's predictions of ``M`` targets, in ft, in sample order then target order.
+
+    Shapes: ``pred``, ``fut`` :math:`(M, T_f, 2)`; ``mask`` :math:`(M, T_f)` or :obj:`None`
+    (every step present); ``rows`` :math:`(M,)` each target's sample (row number in the
+    build); ``slot`` :math:`(M,)` its place in the sample (0 in STP, 1-8 in MTP).
+    ``loss`` is the task's loss over these targets.
+    """
+
+    pred: Tensor
+    fut: Tensor
+    rows: Tensor
+    slot: Tensor
+    mask: Tensor | None = None
+    loss: float = float("nan")
+
+    @property
+    def num_targets(self) -> int:
+        """Targets ``M``."""
+        return int(self.pred.shape[0])
+
+    def rmse_m(self) -> Tensor:
+        """RMSE per future step, metres, :math:`(T_f,)`."""
+        acc = RmseAccumulator(self.pred.shape[1])
+        acc.update(self.pred, self.fut, self.mask)
+        return acc.compute()
+
+    def displacement_m(self, steps: list[int]) -> Tensor:
+        """Per-target displacement (m) at future steps ``steps``, :math:`(M, H)`; NaN if absent."""
+        disp = (self.pred.double() - self.fut.double()).square().sum(-1).sqrt() * FT_TO_M
+        if self.mask is not None:
+            disp = torch.where(self.mask, disp, torch.full_like(disp, float("nan")))
+        return disp[:, steps]
+
+
+@torch.no_grad()
+def predict(
+    task: Task, net: torch.nn.Module, loader: BatchLoader, device: torch.device
+) -> Predictions:
+    """Run ``net`` over every batch of ``loader`` (in evaluation mode) and gather the targets."""
+    was_training = net.training
+    net.eval()
+    preds, futs, masks, rows, slots = [], [], [], [], []
+    loss_sum, weight = 0.0, 0
+    for batch in loader:
+        batch = batch.to(device)
+        output = task.forward(net, batch)
+        w = task.weight(batch)
+        loss_sum += float(task.loss(output, batch).double()) * w
+        weight += w
+        preds.append(task.positions(output).float().cpu())
+        futs.append(batch.y.cpu())
+        masks.append(None if batch.y_mask is None else batch.y_mask.cpu())
+        rows.append(batch.target_rows.cpu())
+        slots.append(batch.target_slot.cpu())
+    net.train(was_training)
+    if not preds:
+        empty, none = torch.empty(0, 0, 2), torch.empty(0, dtype=torch.long)
+        return Predictions(empty, empty, none, none)
+    mask = None if all(m is None for m in masks) else torch.cat(masks)
+    return Predictions(
+        torch.cat(preds),
+        torch.cat(futs),
+        torch.cat(rows),
+        torch.cat(slots),
+        mask,
+        loss_sum / max(weight, 1),
+    )
+
+
+@dataclass(frozen=True)
+class ModelResult:
+    r"""One row of a table.
+
+    ``displacement_m`` is the per-target displacement :math:`(M, H)` at the ``H`` horizons,
+    for box plots; ``rmse_m`` the RMSE at each horizon.
+    """
+
+    label: str
+    model: str
+    run: str | None
+    epoch: int | None
+    rmse_m: list[float]
+    displacement_m: Tensor = field(repr=False)
+    predictions: Predictions = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A table over one split of one build: a row per run, plus the baseline."""
+
+    task: str
+    data: str
+    split: str
+    num_samples: int
+    num_targets: int
+    horizons_s: tuple[int, ...]
+    results: list[ModelResult]
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-able summary (no per-target arrays)."""
+        return {
+            "task": self.task,
+            "data": self.data,
+            "split": self.split,
+            "num_samples": self.num_samples,
+            "num_targets": self.num_targets,
+            "horizons_s": list(self.horizons_s),
+            "unit": "m",
+            "results": [
+                {
+                    "label": r.label,
+                    "model": r.model,
+                    "run": r.run,
+                    "epoch": r.epoch,
+                    "rmse_m": {
+                        f"{h}s": round(v, 4) for h, v in zip(self.horizons_s, r.rmse_m, strict=True)
+                    },
+                }
+                for r in self.results
+            ],
+        }
+
+    def title(self) -> str:
+        """What the table is over, in one line."""
+        task = "" if self.task == "stp" else f"{self.task.upper()} "
+        if self.num_targets == self.num_samples:
+            over = f"{self.num_samples:,} samples"
+        else:
+            over = f"{self.num_targets:,} targets of {self.num_samples:,} samples"
+        return f"{task}RMSE (m) on {self.split} ({over}) of {self.data}"
+
+    def to_rich(self) -> Any:
+        """The table as a ``rich.table.Table``."""
+        from rich.table import Table
+
+        table = Table(title=self.title(), title_justify="left")
+        table.add_column("model")
+        table.add_column("run")
+        for h in self.horizons_s:
+            table.add_column(f"{h} s", justify="right")
+        names = [Path(r.run).name for r in self.results if r.run is not None]
+        short = len(set(names)) == len(names)  # folder names alone when they tell runs apart
+        for r in self.results:
+            if r.run is None:
+                run = "-"
+            else:
+                run = f"{Path(r.run).name if short else r.run} (epoch {r.epoch})"
+            table.add_row(r.label, run, *(f"{v:.2f}" for v in r.rmse_m))
+        return table
+
+
+def choose_split(data: TaskData, split: str | None) -> str:
+    """``split`` if given, else ``test`` when the build holds one, else ``val``."""
+    if split is None:
+        split = "test" if data.split_index("test").numel() else "val"
+    if data.split_index(split).numel() == 0:
+        raise ModelError(
+            f"the build has no {split!r} samples (it has {', '.join(data.split_names)})"
+        )
+    return split

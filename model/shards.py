@@ -1,0 +1,86 @@
+"""Where a build's files are and what its manifest says: the one place that knows the layout.
+
+Every loader of every task finds its shards through :func:`shard_files` and its manifest
+through :func:`read_manifest`; nothing else in ``model/`` globs a build folder.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from model.errors import ModelError
+from model.typing import StrPath
+
+#: NGSIM records at 10 Hz.
+FRAMES_PER_SECOND = 10.0
+#: The shard schema version this package reads (SPEC §5).
+SCHEMA_VERSION = 1
+#: The task of a manifest without a ``task`` key (builds made before MTP existed).
+DEFAULT_TASK = "stp"
+
+
+def shard_files(root: StrPath) -> list[Path]:
+    """The build's shard files in order: ``root/shards/part-*.parquet``, else ``root/part-*``."""
+    root = Path(root)
+    for folder in (root / "shards", root):
+        files = sorted(folder.glob("part-*.parquet"))
+        if files:
+            return files
+    raise ModelError(f"{root}: no shards (expected {root / 'shards'}/part-NNNNN.parquet)")
+
+
+def read_manifest(root: StrPath) -> dict[str, Any]:
+    """The parsed ``manifest.json`` of a build folder, its schema version checked."""
+    path = Path(root) / "manifest.json"
+    if not Path(root).is_dir():
+        raise ModelError(f"{root}: not a build folder (no such directory)")
+    if not path.is_file():
+        raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    if not isinstance(manifest, dict):
+        raise ModelError(f"{path}: expected a JSON object")
+    if manifest.get("schema_version") != SCHEMA_VERSION:
+        raise ModelError(
+            f"{path}: schema_version is {manifest.get('schema_version')!r}, "
+            f"expected {SCHEMA_VERSION}"
+        )
+    return manifest
+
+
+def manifest_task(manifest: dict[str, Any]) -> str:
+    """The task a manifest was built for (``stp`` when it does not say)."""
+    return str(manifest.get("task", DEFAULT_TASK))
+
+
+def check_task(root: StrPath, manifest: dict[str, Any], task: str, hint: str) -> None:
+    """A ModelError when ``root`` is not a ``task`` build; ``hint`` says how to make one."""
+    found = manifest_task(manifest)
+    if found != task:
+        raise ModelError(
+            f"{Path(root) / 'manifest.json'}: task is {found!r}; {task.upper()} needs {hint}"
+        )
+
+
+def step_seconds(manifest: dict[str, Any]) -> tuple[float, float]:
+    """Seconds between history points and between future points, from the build's params."""
+    params = manifest.get("params", {})
+    return (
+        float(params.get("history_step_frames", 2)) / FRAMES_PER_SECOND,
+        float(params.get("future_step_frames", 5)) / FRAMES_PER_SECOND,
+    )
+
+
+def check_points(root: StrPath, manifest: dict[str, Any], history: int, future: int) -> None:
+    """A ModelError when the manifest's point counts disagree with the shards' widths."""
+    params = manifest.get("params", {})
+    for key, width in (("history_points", history), ("future_points", future)):
+        if key in params and int(params[key]) != width:
+            raise ModelError(
+                f"{Path(root) / 'manifest.json'}: params.{key} is {params[key]} but the "
+                f"shards hold {width} points"
+            )

@@ -1,0 +1,9 @@
+"""Single-trajectory prediction (SPEC §3-§6): the paper's Table I task, over star graphs.
+
+The leaf of :mod:`model.registry`'s ``stp``: :class:`model.stp.task.StpTask` reads
+``ngsim build`` shards (:mod:`model.stp.data`), batches them as star graphs
+(:mod:`model.stp.graph`) and draws the paper's Fig. 3 (:mod:`model.stp.scenes`).
+``import model.stp`` does not import torch.
+"""
+
+from __future__ import annotations
