@@ -8,6 +8,7 @@ from typing import TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from model.errors import ModelError
 from ngsim_pipeline.errors import NgsimError
@@ -17,6 +18,9 @@ err_console = Console(stderr=True)
 
 T = TypeVar("T")
 
+#: Packages of the `model` extra: a command that needs a missing one says how to get it.
+MODEL_EXTRA = ("torch", "torch_geometric", "matplotlib")
+
 
 @contextmanager
 def user_errors() -> Iterator[None]:
@@ -25,6 +29,16 @@ def user_errors() -> Iterator[None]:
         yield
     except (NgsimError, ModelError) as exc:
         err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        raise typer.Exit(code=1) from None
+    except ModuleNotFoundError as exc:
+        package = (exc.name or "").split(".")[0]
+        if package not in MODEL_EXTRA:
+            raise
+        hint = (
+            f"this command needs {package}, which is not installed; install the model extra: "
+            'pip install torch && pip install -e ".[model]" (README, Set up and run)'
+        )
+        err_console.print(f"[bold red]error:[/] {escape(hint)}", highlight=False, soft_wrap=True)
         raise typer.Exit(code=1) from None
 
 

@@ -26,9 +26,9 @@ def main(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
     """RMSE in metres at 1-5 s for each run (best epoch), side by side, with the baseline."""
-    from model.evaluate import evaluate
-
     with user_errors():
+        from model.evaluate import evaluate
+
         result = evaluate(runs, data, split, device=device)
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2, sort_keys=True))

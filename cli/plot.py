@@ -27,9 +27,9 @@ def main(
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
 ) -> None:
     """Fig. 2 (boxes.png), Fig. 3 (scenes.png) and the training curves (curves.png)."""
-    from model.plots import KINDS, plot
-
     with user_errors():
+        from model.plots import KINDS, plot
+
         written = plot(runs, out, data, kind or list(KINDS), split, scenes, device=device)
     for path in written:
         console.print(f"wrote {path}", highlight=False)

@@ -34,9 +34,9 @@ def main(
     The build's manifest says its task: an MTP build (`ngsim build --task mtp`) trains the
     GR network that predicts every target of a sample at once (the paper's Table II).
     """
-    from model.train import train
-
     with user_errors():
+        from model.train import train
+
         train(
             data,
             out,
