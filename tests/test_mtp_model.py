@@ -319,3 +319,95 @@ def test_plot_writes_scenes_and_curves(build: Path, run: Path, tmp_path: Path) -
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     again = plot([run], tmp_path / "again", kinds=["scenes"], num_scenes=2)
     assert again[0].read_bytes() == (tmp_path / "plots" / "mtp-scenes.png").read_bytes()
+
+
+# ------------------------------------------------------------------------ lazy reading
+
+
+@pytest.fixture(scope="module")
+def small_groups(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same build written again as two shards of row groups of 40 samples."""
+    table = pq.read_table(sorted(build.glob("part-*.parquet")))
+    folder = tmp_path_factory.mktemp("groups")
+    half = table.num_rows // 2
+    pq.write_table(table.slice(0, half), folder / "part-00000.parquet", row_group_size=40)
+    pq.write_table(table.slice(half), folder / "part-00001.parquet", row_group_size=40)
+    (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
+    return folder
+
+
+def _same(a, b) -> None:
+    for name in ("x", "edge_index", "ptr", "target_index", "y", "target_position", "rows"):
+        assert torch.equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_lazy_reads_equal_the_whole_build(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild
+
+    lazy = MtpBuild(small_groups)
+    assert lazy.num_samples == data.num_samples and len(lazy._groups) > 4
+    assert [lazy.split_names[i] for i in lazy.split] == [data.split_names[i] for i in data.split]
+    for name in ("train", "val"):
+        assert torch.equal(lazy.split_index(name), data.split_index(name))
+    rows = torch.randperm(data.num_samples, generator=torch.Generator().manual_seed(0))[:57]
+    got, want = lazy.read(rows), data.select(rows)
+    for name in ("hist", "hist_mask", "fut", "fut_mask", "node_slots", "node_ids", "ego_id"):
+        assert torch.equal(getattr(got, name), getattr(want, name)), name
+    assert [got.segment_names[i] for i in got.segment] == [
+        want.segment_names[i] for i in want.segment
+    ]
+
+
+def test_chunk_loader_unshuffled_equals_the_in_memory_loader(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild, MtpChunkLoader
+
+    index = data.split_index("train")
+    lazy = MtpChunkLoader(MtpBuild(small_groups), index, 16, chunk_rows=50)
+    eager = MtpLoader(data, index, 16)
+    assert len(lazy) == len(eager)
+    for a, b in zip(lazy, eager, strict=True):
+        _same(a, b)
+
+
+def test_chunk_loader_shuffles_every_sample_once(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild, MtpChunkLoader
+
+    build = MtpBuild(small_groups)
+    index = data.split_index("train")
+
+    def rows(seed: int) -> list[int]:
+        g = torch.Generator().manual_seed(seed)
+        loader = MtpChunkLoader(build, index, 16, shuffle=True, generator=g, chunk_rows=50)
+        batches = list(loader)
+        assert len(batches) == len(loader)
+        assert all(b.num_graphs == 16 for b in batches[:-1])
+        for b in batches:  # each batch's tensors are its rows' samples
+            _same(b, collate_mtp(*_sample_tensors(data, b.rows), b.rows))
+        return torch.cat([b.rows for b in batches]).tolist()
+
+    first = rows(0)
+    assert sorted(first) == index.tolist()
+    assert first == rows(0) != rows(1)
+    assert first != index.tolist()
+
+
+def _sample_tensors(data, rows: torch.Tensor):
+    return (
+        data.hist[rows],
+        data.hist_mask[rows],
+        data.node_slots[rows],
+        data.fut[rows],
+        data.fut_mask[rows],
+    )
+
+
+def test_training_on_small_row_groups_equals_one_row_group(
+    build: Path, small_groups: Path, tmp_path: Path
+) -> None:
+    # unshuffled validation is batch-for-batch the same; the shuffled epochs differ, so compare
+    # the evaluation of one set of weights on both layouts
+    run = train(build, tmp_path / "run", epochs=1, batch_size=16).run
+    a = evaluate([run], build, batch_size=16)
+    b = evaluate([run], small_groups, batch_size=16)
+    assert a.results[0].rmse_m == pytest.approx(b.results[0].rmse_m, rel=1e-6)
+    assert a.num_targets == b.num_targets
