@@ -181,3 +181,64 @@ def test_missing_torch_is_a_one_line_hint(
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "needs torch" in lines[0] and ".[model]" in lines[0], lines
     assert not (tmp_path / "run").exists()
+
+
+# ------------------------------------------------------------------------------ scenes
+
+
+def _scene_figure(monkeypatch: pytest.MonkeyPatch, runs: list[Path], out: Path, num: int):
+    import matplotlib.figure
+
+    from model.plots import plot
+
+    figures = []
+    real = matplotlib.figure.Figure.savefig
+
+    def keep(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        figures.append(self)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    plot(runs, out, kinds=["scenes"], num_scenes=num)
+    (fig,) = figures
+    return fig
+
+
+@pytest.mark.parametrize("task", ["stp", "mtp"])
+def test_scene_panels_hold_what_they_draw(
+    task: str,
+    monkeypatch: pytest.MonkeyPatch,
+    mtp: tuple[Path, Path],
+    stp: tuple[Path, list[Path]],
+    tmp_path: Path,
+) -> None:
+    from matplotlib.patches import Rectangle
+
+    runs = [mtp[1]] if task == "mtp" else stp[1]
+    fig = _scene_figure(monkeypatch, runs, tmp_path, 3)
+    panels = [ax for ax in fig.axes if ax.get_title(loc="left")]
+    assert len(panels) == 3
+    for ax in panels:
+        assert "stretched 2x sideways" in ax.get_ylabel()
+        low, high = sorted(ax.get_ylim())
+        # every vehicle's box lies inside the panel: none is cut at the top or the bottom
+        boxes = [p for p in ax.patches if isinstance(p, Rectangle)]
+        assert boxes
+        for box in boxes:
+            assert low - 1e-6 <= box.get_y() and box.get_y() + box.get_height() <= high + 1e-6
+        # lines leaving the lanes are cut at the panel's edge
+        assert all(line.get_clip_on() for line in ax.get_lines())
+        # one border between two lanes: no two lane lines closer than half a lane
+        borders = sorted(line.get_ydata()[0] for line in ax.get_lines() if _is_axhline(line))
+        assert len(borders) >= 2
+        gaps = [b - a for a, b in zip(borders, borders[1:], strict=False)]
+        assert min(gaps) > 6.0, borders
+        # the outer borders are the panel's edges: no frame line beside them
+        assert not ax.spines["top"].get_visible() and not ax.spines["bottom"].get_visible()
+        if task == "mtp":
+            numbers = [t for t in ax.texts if t.get_text().isdigit()]
+            assert numbers and all(t.get_fontsize() >= 7 for t in numbers)
+
+
+def _is_axhline(line) -> bool:  # noqa: ANN001
+    return list(line.get_xdata()) == [0, 1] and len(set(line.get_ydata())) == 1

@@ -9,6 +9,15 @@ import torch
 from torch import Tensor
 
 from model.errors import ModelError
+from model.lanes import (
+    draw_lanes,
+    finish_panel,
+    lane_centres,
+    lanes_between,
+    lateral_limits,
+    nearest_lane,
+    panel_height_in,
+)
 from model.mtp.data import NUM_CENTRES, MtpTensors
 from model.plotstyle import TRUTH_COLOUR, colour_of, line_style, pyplot, save_png
 from model.typing import StrPath
@@ -23,12 +32,7 @@ def mtp_lane_centres(data: MtpTensors) -> dict[int, float]:
     if data.origin is None or data.node_lane is None:
         raise ModelError("the shards have no origin/node_lane columns, which scenes need")
     x = data.origin[:, :1] + data.hist[:, :, -1, 0].double()  # (B, N)
-    lanes = data.node_lane.long()
-    present = data.hist_mask & (lanes > 0)
-    return {
-        int(lane): float(x[present & (lanes == lane)].median())
-        for lane in torch.unique(lanes[present]).tolist()
-    }
+    return lane_centres(x, data.node_lane.long(), data.hist_mask)
 
 
 def pick_mtp_scenes(data: MtpTensors, index: Tensor, num: int) -> list[int]:
@@ -95,10 +99,11 @@ def plot_mtp_scenes(
         data: The build's samples (with ``origin``, ``node_lane``, ``node_size``).
         rows: Row numbers of the samples to draw, one panel each.
         predictions: ``label -> (model, pred)`` with ``pred`` :math:`(B, 8, T_f, 2)` laid out
-            as ``data.fut`` (:meth:`model.mtp.evaluate.MtpPredictions.dense`).
+            as ``data.fut`` (:func:`model.mtp.task.dense_predictions`).
         path: The PNG file to write.
     """
     plt = pyplot()
+    from matplotlib import patheffects
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch, Rectangle
 
@@ -107,8 +112,6 @@ def plot_mtp_scenes(
     if not rows:
         raise ModelError("no samples to draw")
     centres = mtp_lane_centres(data)
-    spacing = spacing_of(centres)
-    exaggeration = 2.0  # lateral distances drawn 2x, as in model.plots' STP scenes
 
     windows = []
     for row in rows:
@@ -124,46 +127,24 @@ def plot_mtp_scenes(
         oy = float(data.origin[row, 1])
         windows.append((min(float(v) for v in ys) + oy - 20.0, max(float(v) for v in ys) + oy))
     span = max(hi - lo for lo, hi in windows) + 60.0
-    # lanes shown: those any drawn node is in at t, one extent for every panel
-    shown_lanes = [_lanes_of(data, row, predictions, centres) for row in rows]
-    lane_counts = [len(k) or 1 for k in shown_lanes]
-    height_ft = (max(lane_counts) + 0.4) * spacing
-    panel_in = 9.0 * exaggeration * height_ft / span + 0.55
+    panels = [_panel_lanes(data, row, centres) for row in rows]
+    heights = [panel_height_in(9.0, hi - lo, span) + 0.55 for _, lo, hi in panels]
     fig, axes = plt.subplots(
         len(rows),
         1,
-        figsize=(11, panel_in * len(rows) + 0.8),
+        figsize=(11, sum(heights) + 0.8),
         dpi=150,
         squeeze=False,
         layout="constrained",
+        gridspec_kw={"height_ratios": heights},
     )
-    for ax, row, (y_lo, y_hi), shown in zip(axes[:, 0], rows, windows, shown_lanes, strict=True):
+    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(
+        axes[:, 0], rows, windows, panels, strict=True
+    ):
         ox, oy = (float(v) for v in data.origin[row])
         mask = data.hist_mask[row]
         hist = data.hist[row].double()
-        # outer edges half a lane out, borders halfway between neighbouring centres
-        borders = [centres[shown[0]] - spacing / 2] if shown else []
-        borders += [(centres[a] + centres[b]) / 2 for a, b in zip(shown, shown[1:], strict=False)]
-        borders += [centres[shown[-1]] + spacing / 2] if shown else []
-        for i, b in enumerate(borders):
-            edge = i in (0, len(borders) - 1)
-            ax.axhline(
-                b,
-                color="#555555",
-                linewidth=1.2 if edge else 0.8,
-                linestyle="-" if edge else (0, (8, 6)),
-                zorder=0,
-            )
-        for k in shown:
-            ax.text(
-                1.004,
-                centres[k],
-                f"lane {k}",
-                transform=ax.get_yaxis_transform(),
-                va="center",
-                fontsize=6.5,
-                color="#555555",
-            )
+        draw_lanes(ax, centres, shown, fontsize=6.5)
         for node in torch.nonzero(mask).flatten().tolist():
             x_t, y_t = float(hist[node, -1, 0]) + ox, float(hist[node, -1, 1]) + oy
             length, width = (float(v) for v in data.node_size[row, node])
@@ -187,9 +168,11 @@ def plot_mtp_scenes(
                     str(node),
                     ha="center",
                     va="center",
-                    fontsize=5,
+                    fontsize=8,
+                    fontweight="bold",
                     color="white",
-                    zorder=6,
+                    path_effects=[patheffects.withStroke(linewidth=2, foreground="black")],
+                    zorder=7,
                 )
         for j in torch.nonzero(data.fut_mask[row]).flatten().tolist():
             start = hist[j + 1, -1]  # the target's position at t, where its future begins
@@ -201,21 +184,20 @@ def plot_mtp_scenes(
                 linewidth=2.0,
                 zorder=4,
             )
-            for model, pred in predictions.values():
+            for z, (model, pred) in enumerate(predictions.values()):
                 p = torch.cat([start.unsqueeze(0), pred[row, j].double()])
                 ax.plot(
                     p[:, 1] + oy,
                     p[:, 0] + ox,
                     **line_style(model),
-                    markersize=2,
-                    linewidth=1.2,
-                    zorder=5,
+                    markersize=2.5,
+                    markerfacecolor="none",
+                    markevery=(1, 1),
+                    linewidth=1.1,
+                    zorder=5 + z,
                 )
         middle = (y_lo + y_hi) / 2
-        ax.set_xlim(middle - span / 2, middle + span / 2)
-        centre = (centres[shown[0]] + centres[shown[-1]]) / 2 if shown else ox
-        ax.set_ylim(centre + height_ft / 2, centre - height_ft / 2)  # lane 1 on top
-        ax.set_aspect(exaggeration)
+        finish_panel(ax, lo, hi, middle - span / 2, middle + span / 2, fontsize=7)
         m, n = int(data.fut_mask[row].sum()), int(mask.sum())
         seg = data.segment_names[int(data.segment[row])]
         ax.set_title(
@@ -224,8 +206,6 @@ def plot_mtp_scenes(
             fontsize=8,
             loc="left",
         )
-        ax.set_ylabel("local x (ft, ×2)", fontsize=7)
-        ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("local y (ft), travel to the right")
     handles = [
         Patch(facecolor=EGO_COLOUR, edgecolor="black", label="ego"),
@@ -247,32 +227,29 @@ def plot_mtp_scenes(
     return save_png(fig, path)
 
 
-def _lanes_of(
-    data: MtpTensors, row: int, predictions: dict[str, tuple[str, Tensor]], centres: dict
-) -> list[int]:
-    """The lanes a panel shows: from the lowest to the highest lane of a node at ``t`` or
-    of a point of a target's future (true or predicted, nearest lane centre)."""
+def _panel_lanes(
+    data: MtpTensors, row: int, centres: dict[int, float]
+) -> tuple[list[int], float, float]:
+    """The lanes a panel shows and its lateral range (ft, absolute).
+
+    The lanes: from the lowest to the highest lane of a node at ``t`` or of a point of a
+    target's true future (nearest lane centre); predictions leaving them are cut at the
+    panel's edge. The range: their outer borders, wider where a box sticks out of them.
+    """
+    assert data.origin is not None and data.node_lane is not None and data.node_size is not None
     ox = float(data.origin[row, 0])
-    lanes = data.node_lane[row][data.hist_mask[row]].long()
-    ids = {int(k) for k in lanes.tolist() if k in centres}
+    mask = data.hist_mask[row]
+    x_t = data.hist[row, :, -1, 0].double() + ox
+    ids = {int(k) for k in data.node_lane[row][mask].tolist() if k in centres}
+    ids |= {nearest_lane(centres, float(x)) for x in x_t[mask].tolist()}
     fm = data.fut_mask[row]
-    xs = [data.fut[row, fm, :, 0].flatten()]
-    xs += [pred[row, fm, :, 0].flatten() for _, pred in predictions.values()]
-    for x in torch.cat(xs).double().tolist():
-        ids.add(min(centres, key=lambda k: (abs(centres[k] - (x + ox)), k)))
-    if not ids:
-        return []
-    shown = [k for k in range(min(ids), max(ids) + 1) if k in centres]
-    # a lane overlapping its neighbour (a ramp merging) would draw a double border
-    return [
-        k
-        for i, k in enumerate(shown)
-        if i == 0 or abs(centres[k] - centres[shown[i - 1]]) > 0.6 * spacing_of(centres)
+    ids |= {
+        nearest_lane(centres, float(x) + ox) for x in data.fut[row, fm, :, 0].flatten().tolist()
+    }
+    shown = lanes_between(centres, ids)
+    widths = data.node_size[row, :, 1].double()
+    boxes = [
+        (float(x - w / 2), float(x + w / 2)) for x, w in zip(x_t[mask], widths[mask], strict=True)
     ]
-
-
-def spacing_of(centres: dict[int, float]) -> float:
-    """The median distance (ft) between neighbouring lane centres (12 ft with one lane)."""
-    ids = sorted(centres)
-    gaps = [centres[b] - centres[a] for a, b in zip(ids, ids[1:], strict=False)]
-    return float(torch.tensor(gaps).median()) if gaps else 12.0
+    lo, hi = lateral_limits(centres, shown, boxes)
+    return shown, lo, hi

@@ -9,22 +9,26 @@ import torch
 from torch import Tensor
 
 from model.errors import ModelError
+from model.lanes import (
+    draw_lanes,
+    finish_panel,
+    lane_centres,
+    lanes_between,
+    lateral_limits,
+    nearest_lane,
+    panel_height_in,
+)
 from model.plotstyle import TRUTH_COLOUR, colour_of, line_style, pyplot, save_png
 from model.stp.data import ShardTensors
 from model.typing import StrPath
 
 
-def lane_centres(data: ShardTensors) -> dict[int, float]:
+def stp_lane_centres(data: ShardTensors) -> dict[int, float]:
     """Median absolute lateral position (ft) of the vehicles in each lane at ``t``, by lane id."""
     if data.origin is None or data.slot_lane is None:
         raise ModelError("the shards have no origin/slot_lane columns, which scenes need")
     x = data.origin[:, :1] + data.hist[:, :, -1, 0].double()  # (N, S)
-    lanes = data.slot_lane.long()
-    centres = {}
-    for lane in torch.unique(lanes[data.hist_mask]).tolist():
-        if lane > 0:
-            centres[int(lane)] = float(x[(lanes == lane) & data.hist_mask].median())
-    return centres
+    return lane_centres(x, data.slot_lane.long(), data.hist_mask)
 
 
 def pick_scenes(data: ShardTensors, index: Tensor, num: int) -> list[int]:
@@ -68,6 +72,10 @@ def plot_scenes(
 ) -> Path:
     """Scenes like the paper's Fig. 3: vehicles as boxes on their lanes, histories, futures.
 
+    A panel shows every lane from the lowest to the highest that a vehicle or the target's
+    true future is in, at one scale for every panel (lateral distances stretched 2x);
+    predictions that leave those lanes are cut at the panel's edge.
+
     Args:
         data: The build's samples (with ``origin``, ``slot_lane``, ``slot_size``).
         rows: Row numbers of the samples to draw, one panel each.
@@ -78,71 +86,35 @@ def plot_scenes(
     plt = pyplot()
     from matplotlib.patches import Rectangle
 
-    if data.slot_size is None:
-        raise ModelError("the shards have no slot_size column, which scenes need")
-    centres = lane_centres(data)
-    lane_ids = sorted(centres)
-    spacing = (
-        float(
-            torch.tensor(
-                [centres[b] - centres[a] for a, b in zip(lane_ids, lane_ids[1:], strict=False)]
-            ).median()
-        )
-        if len(lane_ids) > 1
-        else 12.0
-    )
+    if data.slot_size is None or data.origin is None or data.slot_lane is None:
+        raise ModelError("the shards have no origin/slot_lane/slot_size columns, which scenes need")
+    if not rows:
+        raise ModelError("no samples to draw")
+    centres = stp_lane_centres(data)
     windows = [_scene_window(data, row, predictions) for row in rows]
     # one scale for every panel, wide enough for each target's history and futures plus
     # 100 ft either side; neighbours further away are cut off
     span = max(hi - lo for lo, hi in windows) + 200.0
-    # lateral distances drawn 2x: a 600 ft stretch of three 12 ft lanes is otherwise a sliver
-    exaggeration = 2.0
-    panel_in = 8.6 * exaggeration * (3 * spacing + 2) / span + 0.6
+    panels = [_panel_lanes(data, row, centres) for row in rows]
+    axes_width_in = 8.6
+    heights = [panel_height_in(axes_width_in, hi - lo, span) + 0.6 for _, lo, hi in panels]
     fig, axes = plt.subplots(
         len(rows),
         1,
-        figsize=(10, panel_in * len(rows) + 0.9),
+        figsize=(10, sum(heights) + 0.9),
         dpi=150,
         squeeze=False,
         layout="constrained",
+        gridspec_kw={"height_ratios": heights},
     )
-    for ax, row, (y_lo, y_hi) in zip(axes[:, 0], rows, windows, strict=True):
+    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(
+        axes[:, 0], rows, windows, panels, strict=True
+    ):
         ox, oy = (float(v) for v in data.origin[row])
         mask = data.hist_mask[row]
         hist = data.hist[row].double()
         fut = data.fut[row].double()
-        # lanes: the target's and the two beside it (where every slot and a lane change
-        # lie), borders halfway between neighbouring centres; one height for every panel
-        lane = int(data.slot_lane[row, 0]) or min(centres, key=lambda k: abs(centres[k] - ox))
-        shown = [k for k in (lane - 1, lane, lane + 1) if k in centres]
-        # a lane that overlaps its neighbour (a ramp merging) would draw a double border
-        shown = [
-            k
-            for i, k in enumerate(shown)
-            if i == 0 or abs(centres[k] - centres[shown[i - 1]]) > 0.6 * spacing
-        ]
-        for k in shown:
-            for b, edge in (
-                (centres[k] - spacing / 2, k - 1 not in shown),
-                (centres[k] + spacing / 2, k + 1 not in shown),
-            ):
-                ax.axhline(
-                    b,
-                    color="#555555",
-                    linewidth=1.2 if edge else 0.8,
-                    linestyle="-" if edge else (0, (8, 6)),
-                    zorder=0,
-                )
-            ax.text(
-                1.005,
-                centres[k],
-                f"lane {k}",
-                transform=ax.get_yaxis_transform(),
-                va="center",
-                fontsize=7,
-                color="#555555",
-            )
-        centre = centres.get(lane, ox)
+        draw_lanes(ax, centres, shown, fontsize=7)
         for s in torch.nonzero(mask).flatten().tolist():
             hx, hy = hist[s, :, 0] + ox, hist[s, :, 1] + oy
             length, width = (float(v) for v in data.slot_size[row, s])
@@ -167,27 +139,26 @@ def plot_scenes(
             fy,
             fx,
             color=TRUTH_COLOUR,
-            linewidth=2.0,
+            linewidth=2.4,
             marker="o",
-            markersize=2.5,
+            markersize=3,
             label="ground truth",
             zorder=4,
         )
-        for label, (model, pred) in predictions.items():
+        for z, (label, (model, pred)) in enumerate(predictions.items()):
             p = pred[row].double()
             ax.plot(
                 p[:, 1] + oy,
                 p[:, 0] + ox,
                 **line_style(model),
-                linewidth=1.4,
-                markersize=3,
+                linewidth=1.3,
+                markersize=3.5,
+                markerfacecolor="none",
                 label=label,
-                zorder=5,
+                zorder=5 + z,
             )
         middle = (y_lo + y_hi) / 2
-        ax.set_xlim(middle - span / 2, middle + span / 2)
-        ax.set_ylim(centre + 1.5 * spacing + 1, centre - 1.5 * spacing - 1)  # lane 1 on top
-        ax.set_aspect(exaggeration)
+        finish_panel(ax, lo, hi, middle - span / 2, middle + span / 2, fontsize=7)
         m = int(mask[1:].sum())
         seg = data.segment_names[int(data.segment[row])]
         ax.set_title(
@@ -196,8 +167,6 @@ def plot_scenes(
             fontsize=8,
             loc="left",
         )
-        ax.set_ylabel("local x (ft, ×2)", fontsize=7)
-        ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("local y (ft), travel to the right")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(
@@ -212,6 +181,31 @@ def plot_scenes(
         title_fontsize=8,
     )
     return save_png(fig, path)
+
+
+def _panel_lanes(
+    data: ShardTensors, row: int, centres: dict[int, float]
+) -> tuple[list[int], float, float]:
+    """The lanes a panel shows and its lateral range (ft, absolute).
+
+    The lanes: from the lowest to the highest lane of a vehicle at ``t`` or of a point of
+    the target's true future (nearest lane centre). The range: their outer borders, wider
+    where a vehicle's box sticks out of them.
+    """
+    assert data.origin is not None and data.slot_lane is not None and data.slot_size is not None
+    ox = float(data.origin[row, 0])
+    mask = data.hist_mask[row]
+    x_t = data.hist[row, :, -1, 0].double() + ox
+    ids = {int(k) for k in data.slot_lane[row][mask].tolist() if k in centres}
+    ids |= {nearest_lane(centres, float(x) + ox) for x in data.fut[row, :, 0].tolist()}
+    ids |= {nearest_lane(centres, float(x)) for x in x_t[mask].tolist()}
+    shown = lanes_between(centres, ids)
+    widths = data.slot_size[row, :, 1].double()
+    boxes = [
+        (float(x - w / 2), float(x + w / 2)) for x, w in zip(x_t[mask], widths[mask], strict=True)
+    ]
+    lo, hi = lateral_limits(centres, shown, boxes)
+    return shown, lo, hi
 
 
 def _scene_window(
