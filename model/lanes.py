@@ -1,4 +1,4 @@
-"""Lanes in the scenes of every task: centres, borders, the 2x lateral stretch, panel limits."""
+"""The scenes of every task: lanes, vehicle boxes, the 2x lateral stretch, one scale per figure."""
 
 from __future__ import annotations
 
@@ -15,6 +15,8 @@ STRETCH = 2.0
 LATERAL_LABEL = f"local x (ft),\nstretched {STRETCH:g}x sideways"
 #: Lane markings.
 LANE_COLOUR = "#555555"
+#: Room (ft) between the outermost border or box and the panel's edge.
+EDGE_PAD_FT = 1.0
 
 
 def lane_centres(x: Tensor, lanes: Tensor, present: Tensor) -> dict[int, float]:
@@ -102,9 +104,13 @@ def lateral_limits(
 
 
 def finish_panel(ax: Any, lo: float, hi: float, x_lo: float, x_hi: float, fontsize: float) -> None:
-    """Limits (lane 1 on top), the stretch, the lateral label; no frame over the lane edges."""
+    """Limits (lane 1 on top), the stretch, the lateral label; no frame over the lane edges.
+
+    The lateral range gets :data:`EDGE_PAD_FT` either side, so that the solid outer lane
+    borders are drawn whole rather than half hidden at the panel's edge.
+    """
     ax.set_xlim(x_lo, x_hi)
-    ax.set_ylim(hi, lo)
+    ax.set_ylim(hi + EDGE_PAD_FT, lo - EDGE_PAD_FT)
     ax.set_aspect(STRETCH)
     # the outer lane borders are the panel's edges: a spine beside them reads as a lane
     ax.spines["top"].set_visible(False)
@@ -113,6 +119,49 @@ def finish_panel(ax: Any, lo: float, hi: float, x_lo: float, x_hi: float, fontsi
     ax.tick_params(labelsize=fontsize)
 
 
-def panel_height_in(axes_width_in: float, lateral_ft: float, span_ft: float) -> float:
-    """Height (in) of a panel of lateral extent ``lateral_ft`` at one scale for every panel."""
-    return axes_width_in * STRETCH * lateral_ft / span_ft
+def scene_figure(
+    plt: Any,
+    lateral_ranges: list[tuple[float, float]],
+    span_ft: float,
+    width_in: float,
+    axes_width_in: float,
+    panel_pad_in: float,
+) -> tuple[Any, Any]:
+    """A figure of one panel per ``(low, high)`` lateral range, at one scale for all of them.
+
+    Each panel is ``span_ft`` long; its height follows its lateral extent (stretched), so
+    a lane is as tall in every panel. ``panel_pad_in`` leaves room for a title and ticks.
+    """
+    heights = [
+        axes_width_in * STRETCH * (hi - lo) / span_ft + panel_pad_in for lo, hi in lateral_ranges
+    ]
+    fig, axes = plt.subplots(
+        len(heights),
+        1,
+        figsize=(width_in, sum(heights) + 0.9),
+        dpi=150,
+        squeeze=False,
+        layout="constrained",
+        gridspec_kw={"height_ratios": heights},
+    )
+    return fig, axes[:, 0]
+
+
+def draw_vehicle(
+    ax: Any, front: float, centre: float, length: float, width: float, colour: str
+) -> None:
+    """A vehicle's box: ``local_y`` is its front, ``local_x`` its centre line (ft)."""
+    from matplotlib.patches import Rectangle
+
+    ax.add_patch(
+        Rectangle(
+            (front - length, centre - width / 2),
+            length,
+            width,
+            facecolor=colour,
+            edgecolor="black",
+            linewidth=0.6,
+            alpha=0.9,
+            zorder=3,
+        )
+    )

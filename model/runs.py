@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -16,6 +15,7 @@ import torch
 
 from model.errors import ModelError
 from model.metrics import HORIZONS_S
+from model.shards import read_json_object
 
 #: What a run folder holds; one stopped before its first last.pt is started afresh.
 RUN_FILES = ("config.json", "metrics.csv", "best.pt", "last.pt")
@@ -38,14 +38,7 @@ def read_config(run: Path) -> dict[str, Any]:
     path = run / "config.json"
     if not path.is_file():
         raise ModelError(f"{run}: not a run folder (no config.json)")
-    try:
-        config = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{path}: cannot read ({exc})") from None
-    if not isinstance(config, dict):
-        raise ModelError(f"{path}: expected a JSON object")
+    config = read_json_object(path)
     for key in ("model", "future_points"):
         if key not in config:
             raise ModelError(f"{path}: no {key!r} key (not written by `ngsim train`?)")

@@ -31,6 +31,19 @@ def shard_files(root: StrPath) -> list[Path]:
     raise ModelError(f"{root}: no shards (expected {root / 'shards'}/part-NNNNN.parquet)")
 
 
+def read_json_object(path: Path) -> dict[str, Any]:
+    """A JSON file holding an object (a one-line ModelError naming the file and line if not)."""
+    try:
+        value = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read ({exc})") from None
+    if not isinstance(value, dict):
+        raise ModelError(f"{path}: expected a JSON object")
+    return value
+
+
 def read_manifest(root: StrPath) -> dict[str, Any]:
     """The parsed ``manifest.json`` of a build folder, its schema version checked."""
     path = Path(root) / "manifest.json"
@@ -38,12 +51,7 @@ def read_manifest(root: StrPath) -> dict[str, Any]:
         raise ModelError(f"{root}: not a build folder (no such directory)")
     if not path.is_file():
         raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    if not isinstance(manifest, dict):
-        raise ModelError(f"{path}: expected a JSON object")
+    manifest = read_json_object(path)
     if manifest.get("schema_version") != SCHEMA_VERSION:
         raise ModelError(
             f"{path}: schema_version is {manifest.get('schema_version')!r}, "

@@ -8,7 +8,7 @@ whole-build tensors into batches of graphs (:func:`model.mtp.graph.collate_mtp`)
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from model.shards import (
     shard_files,
     step_seconds,
 )
+from model.tensors import concat_rows, select_rows, split_rows
 from model.typing import StrPath
 
 #: Target positions 1-8 (the ego's slots) and the rows of ``node_slots`` (the ego, then them).
@@ -105,9 +106,7 @@ class MtpTensors:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        return torch.nonzero(self.split == self.split_names.index(name)).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def num_targets(self, index: Tensor) -> int:
         """Present targets over the samples at ``index``."""
@@ -115,12 +114,7 @@ class MtpTensors:
 
     def select(self, index: Tensor) -> MtpTensors:
         """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
-        changes: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                changes[f.name] = value[index]
-        return replace(self, **changes)
+        return select_rows(self, index)
 
 
 def is_mtp_build(data_dir: StrPath) -> bool:
@@ -301,9 +295,7 @@ class MtpBuild:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        return torch.nonzero(self.split == self.split_names.index(name)).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def num_targets(self, index: Tensor) -> int:
         """Present targets over the samples at ``index``."""
@@ -536,7 +528,7 @@ class MtpChunkLoader:
                 rows = rows[torch.randperm(rows.numel(), generator=self.generator)]
             part = self.build.read(rows)
             if left is not None and left.num_samples:
-                part = _concat(left, part)
+                part = concat_rows(left, part)
                 rows = torch.cat([left_rows, rows])
             full = rows.numel() // self.batch_size * self.batch_size
             for k in range(0, full, self.batch_size):
@@ -551,13 +543,3 @@ class MtpChunkLoader:
             f"{self.__class__.__name__}({self.index.numel()}, batch_size={self.batch_size}, "
             f"chunk_rows={self.chunk_rows})"
         )
-
-
-def _concat(a: MtpTensors, b: MtpTensors) -> MtpTensors:
-    """The samples of ``a`` then those of ``b``."""
-    changes: dict[str, Any] = {}
-    for f in fields(a):
-        value = getattr(a, f.name)
-        if isinstance(value, Tensor):
-            changes[f.name] = torch.cat([value, getattr(b, f.name)])
-    return replace(a, **changes)

@@ -2,12 +2,12 @@ r"""The graphs of a batch of MTP samples (docs/mtp.md, "Graph"), built in one ve
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
-from typing import Any
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 
+from model.tensors import move_to
 from model.typing import EdgeIndex
 
 
@@ -61,12 +61,7 @@ class MtpBatch:
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> MtpBatch:
         """The same batch with every tensor on ``device``."""
-        moved: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                moved[f.name] = value.to(device, non_blocking=non_blocking)
-        return replace(self, **moved)
+        return move_to(self, device, non_blocking)
 
 
 def mtp_edge_index(node_slots: Tensor, hist_mask: Tensor) -> tuple[EdgeIndex, Tensor]:

@@ -11,12 +11,13 @@ from torch import Tensor
 from model.errors import ModelError
 from model.lanes import (
     draw_lanes,
+    draw_vehicle,
     finish_panel,
     lane_centres,
     lanes_between,
     lateral_limits,
     nearest_lane,
-    panel_height_in,
+    scene_figure,
 )
 from model.mtp.data import NUM_CENTRES, MtpTensors
 from model.plotstyle import TRUTH_COLOUR, colour_of, line_style, pyplot, save_png
@@ -105,7 +106,7 @@ def plot_mtp_scenes(
     plt = pyplot()
     from matplotlib import patheffects
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch, Rectangle
+    from matplotlib.patches import Patch
 
     if data.node_size is None or data.origin is None or data.node_lane is None:
         raise ModelError("the shards have no origin/node_lane/node_size columns, which scenes need")
@@ -128,19 +129,8 @@ def plot_mtp_scenes(
         windows.append((min(float(v) for v in ys) + oy - 20.0, max(float(v) for v in ys) + oy))
     span = max(hi - lo for lo, hi in windows) + 60.0
     panels = [_panel_lanes(data, row, centres) for row in rows]
-    heights = [panel_height_in(9.0, hi - lo, span) + 0.55 for _, lo, hi in panels]
-    fig, axes = plt.subplots(
-        len(rows),
-        1,
-        figsize=(11, sum(heights) + 0.8),
-        dpi=150,
-        squeeze=False,
-        layout="constrained",
-        gridspec_kw={"height_ratios": heights},
-    )
-    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(
-        axes[:, 0], rows, windows, panels, strict=True
-    ):
+    fig, axes = scene_figure(plt, [(lo, hi) for _, lo, hi in panels], span, 11, 9.0, 0.55)
+    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(axes, rows, windows, panels, strict=True):
         ox, oy = (float(v) for v in data.origin[row])
         mask = data.hist_mask[row]
         hist = data.hist[row].double()
@@ -149,18 +139,8 @@ def plot_mtp_scenes(
             x_t, y_t = float(hist[node, -1, 0]) + ox, float(hist[node, -1, 1]) + oy
             length, width = (float(v) for v in data.node_size[row, node])
             target = 1 <= node < NUM_CENTRES
-            # local_y is the vehicle's front, local_x its centre line
-            ax.add_patch(
-                Rectangle(
-                    (y_t - length, x_t - width / 2),
-                    length,
-                    width,
-                    facecolor=EGO_COLOUR if node == 0 else "#8c8c8c" if target else "#cfcfcf",
-                    edgecolor="black",
-                    linewidth=0.6,
-                    zorder=3,
-                )
-            )
+            colour = EGO_COLOUR if node == 0 else "#8c8c8c" if target else "#cfcfcf"
+            draw_vehicle(ax, y_t, x_t, length, width, colour)
             if target:
                 ax.text(
                     y_t - length / 2,
@@ -206,7 +186,7 @@ def plot_mtp_scenes(
             fontsize=8,
             loc="left",
         )
-    axes[-1, 0].set_xlabel("local y (ft), travel to the right")
+    axes[-1].set_xlabel("local y (ft), travel to the right")
     handles = [
         Patch(facecolor=EGO_COLOUR, edgecolor="black", label="ego"),
         Patch(facecolor="#8c8c8c", edgecolor="black", label="target (position 1-8)"),

@@ -10,7 +10,7 @@ whole-split tensors; :class:`StarGraphLoader` cuts them into batches of star gra
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from model.arrow import check_splits, column_codes, column_values, read_table
 from model.errors import ModelError
 from model.shards import check_points, check_task, read_manifest, shard_files, step_seconds
 from model.stp.graph import StarBatch, collate_star_graphs
+from model.tensors import select_rows, split_rows
 from model.typing import StrPath
 
 # column -> (element type name as pyarrow prints it, width in units of the slot count or None)
@@ -81,19 +82,11 @@ class ShardTensors:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        code = self.split_names.index(name)
-        return torch.nonzero(self.split == code).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def select(self, index: Tensor) -> ShardTensors:
         """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
-        changes: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                changes[f.name] = value[index]
-        return replace(self, **changes)
+        return select_rows(self, index)
 
 
 class StarGraphShards:

@@ -2,12 +2,13 @@ r"""Star graphs of a batch of samples (SPEC §3, Graph), built in one vectorised
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from model.tensors import move_to
 from model.typing import EdgeIndex
 
 
@@ -64,12 +65,7 @@ class StarBatch:
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> StarBatch:
         """The same batch with every tensor on ``device``."""
-        moved: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                moved[f.name] = value.to(device, non_blocking=non_blocking)
-        return replace(self, **moved)
+        return move_to(self, device, non_blocking)
 
     def to_pyg(self) -> Any:
         """The same batch as a ``torch_geometric.data.Batch`` (``x``, ``edge_index``, ``y``)."""

@@ -11,12 +11,13 @@ from torch import Tensor
 from model.errors import ModelError
 from model.lanes import (
     draw_lanes,
+    draw_vehicle,
     finish_panel,
     lane_centres,
     lanes_between,
     lateral_limits,
     nearest_lane,
-    panel_height_in,
+    scene_figure,
 )
 from model.plotstyle import TRUTH_COLOUR, colour_of, line_style, pyplot, save_png
 from model.stp.data import ShardTensors
@@ -84,8 +85,6 @@ def plot_scenes(
         path: The PNG file to write.
     """
     plt = pyplot()
-    from matplotlib.patches import Rectangle
-
     if data.slot_size is None or data.origin is None or data.slot_lane is None:
         raise ModelError("the shards have no origin/slot_lane/slot_size columns, which scenes need")
     if not rows:
@@ -96,20 +95,8 @@ def plot_scenes(
     # 100 ft either side; neighbours further away are cut off
     span = max(hi - lo for lo, hi in windows) + 200.0
     panels = [_panel_lanes(data, row, centres) for row in rows]
-    axes_width_in = 8.6
-    heights = [panel_height_in(axes_width_in, hi - lo, span) + 0.6 for _, lo, hi in panels]
-    fig, axes = plt.subplots(
-        len(rows),
-        1,
-        figsize=(10, sum(heights) + 0.9),
-        dpi=150,
-        squeeze=False,
-        layout="constrained",
-        gridspec_kw={"height_ratios": heights},
-    )
-    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(
-        axes[:, 0], rows, windows, panels, strict=True
-    ):
+    fig, axes = scene_figure(plt, [(lo, hi) for _, lo, hi in panels], span, 10, 8.6, 0.6)
+    for ax, row, (y_lo, y_hi), (shown, lo, hi) in zip(axes, rows, windows, panels, strict=True):
         ox, oy = (float(v) for v in data.origin[row])
         mask = data.hist_mask[row]
         hist = data.hist[row].double()
@@ -119,21 +106,8 @@ def plot_scenes(
             hx, hy = hist[s, :, 0] + ox, hist[s, :, 1] + oy
             length, width = (float(v) for v in data.slot_size[row, s])
             x_t, y_t = float(hx[-1]), float(hy[-1])
-            colour = colour_of("gr") if s == 0 else "#9e9e9e"
             ax.plot(hy, hx, color="#9e9e9e" if s else "#5b7fa6", linewidth=1.2, zorder=2)
-            # local_y is the front of the vehicle, local_x its centre line
-            ax.add_patch(
-                Rectangle(
-                    (y_t - length, x_t - width / 2),
-                    length,
-                    width,
-                    facecolor=colour,
-                    edgecolor="black",
-                    linewidth=0.6,
-                    alpha=0.9,
-                    zorder=3,
-                )
-            )
+            draw_vehicle(ax, y_t, x_t, length, width, colour_of("gr") if s == 0 else "#9e9e9e")
         fx, fy = fut[:, 0] + ox, fut[:, 1] + oy
         ax.plot(
             fy,
@@ -167,8 +141,8 @@ def plot_scenes(
             fontsize=8,
             loc="left",
         )
-    axes[-1, 0].set_xlabel("local y (ft), travel to the right")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
+    axes[-1].set_xlabel("local y (ft), travel to the right")
+    handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(
         handles,
         labels,
