@@ -110,11 +110,14 @@ def plot_curves(runs: Sequence[StrPath], path: StrPath) -> Path:
             markersize=3,
             label=f"{label} train",
         )
+        # hollow markers on the dashed and dotted lines too: runs that agree stay apart
+        hollow = {"marker": style["marker"], "markersize": 4, "markerfacecolor": "none"}
         ax_loss.plot(
             epochs,
             [r["val_loss"] for r in rows],
             color=colour,
             linestyle="--",
+            **hollow,
             label=f"{label} val",
         )
         ax_rmse.plot(
@@ -130,6 +133,7 @@ def plot_curves(runs: Sequence[StrPath], path: StrPath) -> Path:
             [r["val_rmse_1s"] for r in rows],
             color=colour,
             linestyle=":",
+            **hollow,
             label=f"{label} 1 s",
         )
         best = min(range(len(rows)), key=lambda i: rows[i]["val_rmse_5s"])

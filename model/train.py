@@ -227,6 +227,8 @@ def train(
                         targets_seen += batch.num_targets
                         rate = seen / (time.perf_counter() - t0)
                         progress.update(bar, advance=1, loss=loss_sum / weight, rate=rate)
+                # a loader that reads chunks holds its last one until the iterator goes
+                del batches
                 train_s = time.perf_counter() - t0
                 val = predict(leaf, net, val_loader, dev)
                 rmse = val.rmse_m()[steps]

@@ -316,8 +316,10 @@ class MtpBuild:
         tables = []
         for g in torch.unique(group_of).tolist():
             wanted = rows[order][group_of[order] == g] - self._group_starts[g]
-            table = self._read_group(*self._groups[g], self.columns)
-            tables.append(table.take(pa.array(wanted.numpy())))
+            # take() right away, so that one whole row group at most is held at a time
+            tables.append(
+                self._read_group(*self._groups[g], self.columns).take(pa.array(wanted.numpy()))
+            )
         if tables:
             table = pa.concat_tables(tables)
         elif self._groups:
