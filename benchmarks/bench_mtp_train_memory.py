@@ -87,7 +87,7 @@ def first_half(build: Path, out: Path) -> Path:
 
     if (out / "manifest.json").is_file():
         return out
-    out.mkdir(parents=True, exist_ok=True)
+    (out / "shards").mkdir(parents=True, exist_ok=True)
     files = [pq.ParquetFile(p) for p in shard_files(build)]
     total = sum(f.metadata.num_rows for f in files)
     left = total // 2
@@ -100,7 +100,7 @@ def first_half(build: Path, out: Path) -> Path:
             table = table.slice(0, min(left, table.num_rows))
             left -= table.num_rows
             if writer is None:
-                writer = pq.ParquetWriter(out / "part-00000.parquet", table.schema)
+                writer = pq.ParquetWriter(out / "shards" / "part-00000.parquet", table.schema)
             writer.write_table(table)
     if writer is not None:
         writer.close()

@@ -13,6 +13,7 @@ import torch
 from torch_geometric.loader import DataLoader
 
 from model.errors import ModelError
+from model.shards import shard_files
 from model.stp.data import StarGraphLoader
 from model.stp.pyg import StpDataset
 from tests.shard_factory import (
@@ -30,7 +31,7 @@ def build(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_items_are_the_shard_rows(build: Path) -> None:
-    table = pq.read_table(sorted(build.glob("part-*.parquet"))).to_pylist()
+    table = pq.read_table(shard_files(build)).to_pylist()
     ds = StpDataset(build)
     assert len(ds) == len(table)
     for k in (0, 7, len(ds) - 1):
@@ -58,9 +59,7 @@ def test_items_are_the_shard_rows(build: Path) -> None:
 def test_a_stock_dataloader_batches_as_the_project_loader(build: Path) -> None:
     ds = StpDataset(build, split="val")
     assert [int(r) for r in ds.rows] == [
-        i
-        for i, r in enumerate(pq.read_table(sorted(build.glob("*.parquet")))["split"])
-        if str(r) == "val"
+        i for i, r in enumerate(pq.read_table(shard_files(build))["split"]) if str(r) == "val"
     ]
     theirs = next(iter(DataLoader(ds, batch_size=8)))
     ours = next(iter(StarGraphLoader(ds.shards.data, ds.rows, 8)))

@@ -327,11 +327,14 @@ def test_plot_writes_scenes_and_curves(build: Path, run: Path, tmp_path: Path) -
 @pytest.fixture(scope="module")
 def small_groups(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The same build written again as two shards of row groups of 40 samples."""
-    table = pq.read_table(sorted(build.glob("part-*.parquet")))
+    from model.shards import shard_files
+
+    table = pq.read_table(shard_files(build))
     folder = tmp_path_factory.mktemp("groups")
+    (folder / "shards").mkdir()
     half = table.num_rows // 2
-    pq.write_table(table.slice(0, half), folder / "part-00000.parquet", row_group_size=40)
-    pq.write_table(table.slice(half), folder / "part-00001.parquet", row_group_size=40)
+    pq.write_table(table.slice(0, half), folder / "shards/part-00000.parquet", row_group_size=40)
+    pq.write_table(table.slice(half), folder / "shards/part-00001.parquet", row_group_size=40)
     (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
     return folder
 
