@@ -11,10 +11,13 @@ build of a ``--minutes`` synthetic US-101 recording:
 - **one epoch**: ``model.train.train(build, run, epochs=1)``: training and validation
   through the lazy loader, as ``ngsim train`` runs it.
 
-Each is measured on the build and on its first half (the same rows, half of them), so
-the growth per sample is the difference of the two peaks over the difference of their
-samples; the extrapolation to the 981,329 samples of the 15-minute build is the peak plus
-that growth (goal: an epoch under 4 GB).
+The whole build is measured on the build and on its first half (the same rows, half of
+them): the growth per sample is the difference of the peaks over the difference of the
+samples. An epoch holds one chunk of each split, which grows with the build until a
+split fills a chunk (``CHUNK_ROWS``, 32,768 samples; the 981 k build's splits do), so its
+growth per sample is measured with chunks of one row group (8,192 samples, full in both
+builds), and the extrapolation to the 981,329 samples of the 15-minute build is the
+default-chunk peak on the build plus that growth (goal: an epoch under 4 GB).
 
     python benchmarks/bench_mtp_train_memory.py [--minutes 3] [--model gr]
                                                 [--workdir bench-out/mtp-train]
@@ -54,7 +57,10 @@ _result = {{"seconds": time.perf_counter() - started, "samples": data.num_sample
 
 EPOCH = """
 import time
+import model.mtp.data
 from model.train import train
+if {chunk_rows}:
+    model.mtp.data.CHUNK_ROWS = {chunk_rows}
 started = time.perf_counter()
 result = train({build!r}, {run!r}, model={model!r}, epochs=1, batch_size=32, threads=1)
 row = result.history[-1]
@@ -108,20 +114,28 @@ def first_half(build: Path, out: Path) -> Path:
     return out
 
 
-def measure(build: Path, run: Path, model: str) -> tuple[int, float, float]:
-    """Samples, peak MB of the whole build in memory, peak MB of one epoch."""
-    shutil.rmtree(run, ignore_errors=True)
+def whole_build(build: Path) -> tuple[int, float]:
+    """Samples and peak MB of reading every array of ``build`` into memory."""
     whole = in_child(WHOLE.format(build=str(build)))
-    epoch = in_child(EPOCH.format(build=str(build), run=str(run), model=model))
-    shutil.rmtree(run, ignore_errors=True)
     print(
         f"  {build.name}: {whole.result['samples']:,} samples (arrays "
-        f"{whole.result['array_mb']:,.0f} MB): whole build {whole.peak_rss_mb:,.0f} MB, "
-        f"epoch {epoch.peak_rss_mb:,.0f} MB in {epoch.seconds:,.0f} s "
-        f"({epoch.result['samples_per_s']:,.0f} samples/s)",
+        f"{whole.result['array_mb']:,.0f} MB): whole build in memory {whole.peak_rss_mb:,.0f} MB",
         flush=True,
     )
-    return whole.result["samples"], whole.peak_rss_mb, epoch.peak_rss_mb
+    return whole.result["samples"], whole.peak_rss_mb
+
+
+def epoch(build: Path, run: Path, model: str, chunk_rows: int) -> float:
+    """Peak MB of one training epoch (with validation) on ``build``."""
+    shutil.rmtree(run, ignore_errors=True)
+    m = in_child(EPOCH.format(build=str(build), run=str(run), model=model, chunk_rows=chunk_rows))
+    shutil.rmtree(run, ignore_errors=True)
+    print(
+        f"  {build.name}, chunks of {chunk_rows or 'CHUNK_ROWS'}: epoch {m.peak_rss_mb:,.0f} MB "
+        f"in {m.seconds:,.0f} s ({m.result['samples_per_s']:,.0f} samples/s)",
+        flush=True,
+    )
+    return m.peak_rss_mb
 
 
 def main() -> None:
@@ -138,13 +152,20 @@ def main() -> None:
 
     imports = in_child(IMPORTS)
     print(f"imports alone: {imports.peak_rss_mb:,.0f} MB")
-    n1, whole1, epoch1 = measure(half, run, args.model)
-    n2, whole2, epoch2 = measure(build, run, args.model)
-    print(f"{'':<14}{'B/sample':>10}{'at 981 k (MB)':>16}")
-    for name, small, big in (("whole build", whole1, whole2), ("one epoch", epoch1, epoch2)):
+    n1, whole1 = whole_build(half)
+    n2, whole2 = whole_build(build)
+    small1 = epoch(half, run, args.model, 8192)
+    small2 = epoch(build, run, args.model, 8192)
+    default2 = epoch(build, run, args.model, 0)
+    print(f"{'':<28}{'B/sample':>10}{'at 981 k (MB)':>16}")
+    rows = (
+        ("whole build in memory", whole1, whole2, whole2),
+        ("one epoch, lazy", small1, small2, default2),
+    )
+    for name, small, big, base in rows:
         slope = (big - small) * 2**20 / (n2 - n1)
-        full = big + slope * (FULL_BUILD_SAMPLES - n2) / 2**20
-        print(f"{name:<14}{slope:>10,.0f}{full:>16,.0f}")
+        full = base + slope * (FULL_BUILD_SAMPLES - n2) / 2**20
+        print(f"{name:<28}{slope:>10,.0f}{full:>16,.0f}")
     print(f"goal: one epoch of the 981 k-sample build under 4,096 MB; model {args.model}")
 
 

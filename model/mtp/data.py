@@ -194,6 +194,9 @@ def _check_values(
     fail("node_slots", ((slots >= 0) & ~points_at).flatten(1).any(1), "names an empty node")
 
 
+#: Samples :class:`MtpChunkLoader` reads at once by default (two 8,192-row row groups
+#: of ``ngsim build`` are about 80 MB of arrays).
+CHUNK_ROWS = 32_768
 #: The columns :class:`MtpBuild` keeps in memory for every sample (a few bytes each).
 _INDEX_COLUMNS = ("segment", "ego_id", "frame", "split", "fut_mask")
 #: What it reads at load time to check the invariants, then drops.
@@ -474,7 +477,7 @@ class MtpChunkLoader:
         shuffle (bool, optional): Random row-group and sample order. (default: :obj:`False`)
         generator (torch.Generator, optional): Their generator. (default: :obj:`None`)
         chunk_rows (int, optional): Samples read at once, at least one row group.
-            (default: :obj:`32768`)
+            (default: :data:`CHUNK_ROWS`)
     """
 
     def __init__(
@@ -484,7 +487,7 @@ class MtpChunkLoader:
         batch_size: int,
         shuffle: bool = False,
         generator: torch.Generator | None = None,
-        chunk_rows: int = 32_768,
+        chunk_rows: int | None = None,
     ) -> None:
         if batch_size < 1:
             raise ModelError(f"batch size must be at least 1, got {batch_size}")
@@ -493,7 +496,7 @@ class MtpChunkLoader:
         self.batch_size = batch_size
         self.shuffle = shuffle
         self.generator = generator
-        self.chunk_rows = chunk_rows
+        self.chunk_rows = CHUNK_ROWS if chunk_rows is None else chunk_rows
 
     @property
     def num_samples(self) -> int:
