@@ -11,8 +11,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from model.data import StarGraphShards
 from model.errors import ModelError
+from model.stp.data import StarGraphShards
 from ngsim_pipeline.build import build
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.inspect import open_build

@@ -12,15 +12,17 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from model.data import shard_names
 from model.errors import ModelError
+from model.evaluate import evaluate, load_run
 from model.metrics import FT_TO_M, weighted_mse
 from model.mtp.data import MtpLoader, MtpShards, is_mtp_build
-from model.mtp.evaluate import MtpPredictions, evaluate_mtp, load_mtp_run, predict_mtp
 from model.mtp.graph import collate_mtp, mtp_edge_index
 from model.mtp.network import MtpGNNRNN
-from model.mtp.plots import plot_mtp
-from model.mtp.train import train_mtp
+from model.mtp.task import MtpTask
+from model.plots import plot
+from model.results import Predictions, predict
+from model.shards import shard_files
+from model.train import train
 from tests.reference.mtp_reference import mtp_edges
 from tests.shard_factory import write_build
 
@@ -59,7 +61,7 @@ def data(build: Path):
 
 @pytest.fixture(scope="module")
 def run(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return train_mtp(build, tmp_path_factory.mktemp("runs") / "gr", epochs=2, batch_size=16).run
+    return train(build, tmp_path_factory.mktemp("runs") / "gr", epochs=2, batch_size=16).run
 
 
 def _scores(run: Path) -> list[dict[str, str]]:
@@ -80,7 +82,7 @@ def test_is_mtp_build(build: Path, tmp_path: Path) -> None:
 
 
 def test_shapes_and_values_match_the_shard_rows(build: Path, data) -> None:
-    table = pq.read_table([build / n for n in shard_names(build)])
+    table = pq.read_table(shard_files(build))
     b = table.num_rows
     assert b > 20 and data.num_samples == b
     assert data.hist.shape == (b, 33, 16, 2) and data.hist_mask.shape == (b, 33)
@@ -104,7 +106,7 @@ def test_shapes_and_values_match_the_shard_rows(build: Path, data) -> None:
 
 
 def test_broken_node_slots_are_named(build: Path, tmp_path: Path) -> None:
-    table = pq.read_table([build / n for n in shard_names(build)])
+    table = pq.read_table(shard_files(build))
     slots = np.array(table["node_slots"].to_pylist(), dtype=np.int8)
     mask = np.array(table["hist_mask"].to_pylist())
     empty = int(np.nonzero(~mask[0])[0][0])  # an empty node of row 0
@@ -194,14 +196,14 @@ def test_loss_and_rmse_by_hand() -> None:
     pred = torch.tensor([[[1.0, 2.0], [0.0, 4.0]], [[3.0, 0.0], [1.0, 1.0]]])
     # loss: mean of 20 dx^2 + 0.5 dy^2 over the 4 (target, step) cells
     assert float(weighted_mse(pred, fut)) == pytest.approx((22 + 8 + 180 + 20.5) / 4)
-    p = MtpPredictions(pred, fut, torch.tensor([0, 0]), torch.tensor([1, 2]))
+    p = Predictions(pred, fut, torch.tensor([0, 0]), torch.tensor([1, 2]))
     rmse = p.rmse_m()
     assert rmse[0].item() == pytest.approx(math.sqrt((5 + 9) / 2) * FT_TO_M)
     assert rmse[1].item() == pytest.approx(math.sqrt((16 + 2) / 2) * FT_TO_M)
 
 
 def test_constant_velocity_row_by_hand(data, build: Path) -> None:
-    ev = evaluate_mtp([], data_dir=build, split="val")
+    ev = evaluate([], build, split="val")
     assert [r.label for r in ev.results] == ["CV"]
     val = data.split_index("val").numpy()
     hist, fut = data.hist.numpy()[val].astype(np.float64), data.fut.numpy()[val]
@@ -259,30 +261,30 @@ def test_run_folder_same_seed_same_numbers(build: Path, run: Path, tmp_path: Pat
     config = json.loads((run / "config.json").read_text())
     assert (config["task"], config["model"], config["parameters"]) == ("mtp", "gr", 88_562)
     assert config["train_targets"] > config["train_samples"] > 0
-    again = train_mtp(build, tmp_path / "again", epochs=2, batch_size=16)
-    other = train_mtp(build, tmp_path / "other", epochs=2, batch_size=16, seed=1)
+    again = train(build, tmp_path / "again", epochs=2, batch_size=16)
+    other = train(build, tmp_path / "other", epochs=2, batch_size=16, seed=1)
     assert _scores(run) == _scores(again.run) != _scores(other.run)
     rows = _scores(run)
     assert float(rows[1]["train_loss"]) < float(rows[0]["train_loss"])
 
 
 def test_resume_continues_as_if_never_stopped(build: Path, run: Path, tmp_path: Path) -> None:
-    train_mtp(build, tmp_path / "resumed", epochs=1, batch_size=16)
-    resumed = train_mtp(build, tmp_path / "resumed", epochs=2, batch_size=16)
+    train(build, tmp_path / "resumed", epochs=1, batch_size=16)
+    resumed = train(build, tmp_path / "resumed", epochs=2, batch_size=16)
     assert resumed.resumed_from == 1 and resumed.epochs_done == 2
     assert _scores(resumed.run) == _scores(run)
     with pytest.raises(ModelError, match="batch_size=16"):
-        train_mtp(build, tmp_path / "resumed", epochs=3, batch_size=8)
+        train(build, tmp_path / "resumed", epochs=3, batch_size=8)
 
 
 def test_checkpoint_round_trip_and_evaluation(build: Path, run: Path, data) -> None:
-    net, config = load_mtp_run(run)
+    net, config = load_run(run)
     best = torch.load(run / "best.pt", weights_only=True)
     assert config["best_epoch"] == best["epoch"]
     assert all(torch.equal(net.state_dict()[k], v) for k, v in best["model"].items())
-    ev = evaluate_mtp([run])
+    ev = evaluate([run])
     assert [r.label for r in ev.results] == ["GR", "CV"] and ev.split == "val"
-    p = predict_mtp(net, MtpLoader(data, data.split_index("val"), 7), torch.device("cpu"))
+    p = predict(MtpTask(), net, MtpLoader(data, data.split_index("val"), 7), torch.device("cpu"))
     # the table's row is the best epoch's validation RMSE, whatever the batching
     assert ev.results[0].rmse_m == pytest.approx(p.rmse_m()[[1, 3, 5, 7, 9]].tolist(), rel=1e-5)
     history = torch.load(run / "last.pt", weights_only=True)["history"]
@@ -303,18 +305,113 @@ def test_stp_runs_and_devices_are_refused(build: Path, tmp_path: Path) -> None:
     (stp_run / "config.json").write_text(json.dumps({"model": "gr", "future_points": 10}))
     (stp_run / "best.pt").write_bytes(b"")
     with pytest.raises(ModelError, match="'stp' run"):
-        evaluate_mtp([stp_run])
+        evaluate([stp_run], build)
     if not torch.cuda.is_available():
         with pytest.raises(ModelError, match="CUDA is not available"):
-            train_mtp(build, tmp_path / "cuda", epochs=1, device="cuda")
+            train(build, tmp_path / "cuda", epochs=1, device="cuda")
     with pytest.raises(ModelError, match="expected cpu or cuda"):
-        evaluate_mtp([], data_dir=build, device="tpu")
+        evaluate([], build, device="tpu")
 
 
 def test_plot_writes_scenes_and_curves(build: Path, run: Path, tmp_path: Path) -> None:
-    paths = plot_mtp([run], tmp_path / "plots", num_scenes=2)
-    assert [p.name for p in paths] == ["mtp-scenes.png", "mtp-curves.png"]
+    paths = plot([run], tmp_path / "plots", kinds=["scenes", "curves"], num_scenes=2)
+    assert sorted(p.name for p in paths) == ["mtp-curves.png", "mtp-scenes.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    again = plot_mtp([run], tmp_path / "again", num_scenes=2)
-    assert again[0].read_bytes() == paths[0].read_bytes()
+    again = plot([run], tmp_path / "again", kinds=["scenes"], num_scenes=2)
+    assert again[0].read_bytes() == (tmp_path / "plots" / "mtp-scenes.png").read_bytes()
+
+
+# ------------------------------------------------------------------------ lazy reading
+
+
+@pytest.fixture(scope="module")
+def small_groups(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same build written again as two shards of row groups of 40 samples."""
+    from model.shards import shard_files
+
+    table = pq.read_table(shard_files(build))
+    folder = tmp_path_factory.mktemp("groups")
+    (folder / "shards").mkdir()
+    half = table.num_rows // 2
+    pq.write_table(table.slice(0, half), folder / "shards/part-00000.parquet", row_group_size=40)
+    pq.write_table(table.slice(half), folder / "shards/part-00001.parquet", row_group_size=40)
+    (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
+    return folder
+
+
+def _same(a, b) -> None:
+    for name in ("x", "edge_index", "ptr", "target_index", "y", "target_position", "rows"):
+        assert torch.equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_lazy_reads_equal_the_whole_build(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild
+
+    lazy = MtpBuild(small_groups)
+    assert lazy.num_samples == data.num_samples and len(lazy._groups) > 4
+    assert [lazy.split_names[i] for i in lazy.split] == [data.split_names[i] for i in data.split]
+    for name in ("train", "val"):
+        assert torch.equal(lazy.split_index(name), data.split_index(name))
+    rows = torch.randperm(data.num_samples, generator=torch.Generator().manual_seed(0))[:57]
+    got, want = lazy.read(rows), data.select(rows)
+    for name in ("hist", "hist_mask", "fut", "fut_mask", "node_slots", "node_ids", "ego_id"):
+        assert torch.equal(getattr(got, name), getattr(want, name)), name
+    assert [got.segment_names[i] for i in got.segment] == [
+        want.segment_names[i] for i in want.segment
+    ]
+
+
+def test_chunk_loader_unshuffled_equals_the_in_memory_loader(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild, MtpChunkLoader
+
+    index = data.split_index("train")
+    lazy = MtpChunkLoader(MtpBuild(small_groups), index, 16, chunk_rows=50)
+    eager = MtpLoader(data, index, 16)
+    assert len(lazy) == len(eager)
+    for a, b in zip(lazy, eager, strict=True):
+        _same(a, b)
+
+
+def test_chunk_loader_shuffles_every_sample_once(small_groups: Path, data) -> None:
+    from model.mtp.data import MtpBuild, MtpChunkLoader
+
+    build = MtpBuild(small_groups)
+    index = data.split_index("train")
+
+    def rows(seed: int) -> list[int]:
+        g = torch.Generator().manual_seed(seed)
+        loader = MtpChunkLoader(build, index, 16, shuffle=True, generator=g, chunk_rows=50)
+        batches = list(loader)
+        assert len(batches) == len(loader)
+        assert all(b.num_graphs == 16 for b in batches[:-1])
+        for b in batches:  # each batch's tensors are its rows' samples
+            _same(b, collate_mtp(*_sample_tensors(data, b.rows), b.rows))
+        return torch.cat([b.rows for b in batches]).tolist()
+
+    first = rows(0)
+    assert sorted(first) == index.tolist()
+    assert first == rows(0) != rows(1)
+    assert first != index.tolist()
+
+
+def _sample_tensors(data, rows: torch.Tensor):
+    return (
+        data.hist[rows],
+        data.hist_mask[rows],
+        data.node_slots[rows],
+        data.fut[rows],
+        data.fut_mask[rows],
+    )
+
+
+def test_training_on_small_row_groups_equals_one_row_group(
+    build: Path, small_groups: Path, tmp_path: Path
+) -> None:
+    # unshuffled validation is batch-for-batch the same; the shuffled epochs differ, so compare
+    # the evaluation of one set of weights on both layouts
+    run = train(build, tmp_path / "run", epochs=1, batch_size=16).run
+    a = evaluate([run], build, batch_size=16)
+    b = evaluate([run], small_groups, batch_size=16)
+    assert a.results[0].rmse_m == pytest.approx(b.results[0].rmse_m, rel=1e-6)
+    assert a.num_targets == b.num_targets

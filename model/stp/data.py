@@ -1,29 +1,28 @@
-r"""Loading ``ngsim build`` shards (SPEC §5) straight into tensors.
+r"""Loading STP ``ngsim build`` shards (SPEC §5) straight into tensors.
 
 Each fixed-size list column goes pyarrow -> numpy -> torch as one array: there is no
 Python object per sample. :class:`StarGraphShards` follows the shape of a PyG dataset
 (``raw_file_names``, ``processed_file_names``, ``process()``, ``pre_transform``) but keeps
 whole-split tensors; :class:`StarGraphLoader` cuts them into batches of star graphs
-(:func:`model.graph.collate_star_graphs`).
+(:func:`model.stp.graph.collate_star_graphs`).
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from model.arrow import check_splits, column_codes, column_values, read_table
 from model.errors import ModelError
-from model.graph import StarBatch, collate_star_graphs
+from model.shards import check_points, check_task, read_manifest, shard_files, step_seconds
+from model.stp.graph import StarBatch, collate_star_graphs
+from model.tensors import select_rows, split_rows
 from model.typing import StrPath
-
-#: NGSIM records at 10 Hz.
-FRAMES_PER_SECOND = 10.0
 
 # column -> (element type name as pyarrow prints it, width in units of the slot count or None)
 _REQUIRED = ("segment", "target_id", "frame", "split", "slot_ids", "hist", "hist_mask", "fut")
@@ -83,50 +82,11 @@ class ShardTensors:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        code = self.split_names.index(name)
-        return torch.nonzero(self.split == code).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def select(self, index: Tensor) -> ShardTensors:
         """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
-        changes: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                changes[f.name] = value[index]
-        return replace(self, **changes)
-
-
-def shard_names(root: StrPath) -> list[str]:
-    """A build's shard files relative to it (``shards/part-NNNNN.parquet``), in order."""
-    root = Path(root)
-    names = sorted(f"shards/{p.name}" for p in (root / "shards").glob("part-*.parquet"))
-    if not names and any(root.glob("part-*.parquet")):
-        raise ModelError(f"{root}: an old build (shards beside manifest.json); rebuild it")
-    if not names:
-        raise ModelError(f"{root}: no shards/part-NNNNN.parquet shards")
-    return names
-
-
-def read_manifest(root: StrPath) -> dict[str, Any]:
-    """The parsed ``manifest.json`` of a build folder."""
-    path = Path(root) / "manifest.json"
-    if not Path(root).is_dir():
-        raise ModelError(f"{root}: not a build folder (no such directory)")
-    if not path.is_file():
-        raise ModelError(f"{path}: missing; is {root} the output folder of `ngsim build`?")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    if manifest.get("schema_version") != 1:
-        raise ModelError(
-            f"{path}: schema_version is {manifest.get('schema_version')!r}, expected 1"
-        )
-    if manifest.get("task", "stp") != "stp":
-        raise ModelError(f"{path}: task is {manifest.get('task')!r}; the model reads 'stp' builds")
-    return manifest
+        return select_rows(self, index)
 
 
 class StarGraphShards:
@@ -136,7 +96,7 @@ class StarGraphShards:
     each with its :math:`(T_h, 2)` history; the label is the target's :math:`(T_f, 2)` future.
 
     Args:
-        root (str or Path): The build folder (``manifest.json``, ``shards/part-NNNNN.parquet``).
+        root (str or Path): The build folder (``manifest.json``, ``part-NNNNN.parquet``).
         pre_transform (callable, optional): A function of :class:`ShardTensors` returning
             :class:`ShardTensors`, applied once to the whole build after reading.
             (default: :obj:`None`)
@@ -150,12 +110,18 @@ class StarGraphShards:
         self.root = Path(root)
         self.pre_transform = pre_transform
         self.manifest = read_manifest(self.root)
+        check_task(self.root, self.manifest, "stp", "a build made with `ngsim build`")
         self.data = self.process()
 
     @property
+    def raw_paths(self) -> list[Path]:
+        """The shard files, in order (:func:`model.shards.shard_files`)."""
+        return shard_files(self.root)
+
+    @property
     def raw_file_names(self) -> list[str]:
-        """The shard files, in order."""
-        return shard_names(self.root)
+        """The shard files' names, in order."""
+        return [p.name for p in self.raw_paths]
 
     @property
     def processed_file_names(self) -> list[str]:
@@ -166,19 +132,13 @@ class StarGraphShards:
         """Read every shard into one :class:`ShardTensors`."""
         import numpy as np
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         tables = []
-        for name in self.raw_file_names:
-            path = self.root / name
-            try:
-                table = pq.read_table(path)
-            except (OSError, pa.ArrowException) as exc:
-                raise ModelError(f"{path}: cannot read as Parquet ({exc})") from None
+        paths = self.raw_paths
+        for path in paths:
+            table = read_table(path, (*_REQUIRED, *_OPTIONAL))
             _check_columns(path, table.schema, pa)
-            tables.append(
-                table.select([c for c in (*_REQUIRED, *_OPTIONAL) if c in table.schema.names])
-            )
+            tables.append(table)
         try:
             table = pa.concat_tables(tables)
         except pa.ArrowInvalid as exc:
@@ -189,39 +149,19 @@ class StarGraphShards:
         fut_width = table.schema.field("fut").type.list_size
         if hist_width % (2 * slots) or fut_width % 2:
             raise ModelError(
-                f"{self.root / self.raw_file_names[0]}, column hist: {hist_width} values is not "
-                f"slots ({slots}) x points x 2"
+                f"{paths[0]}, column hist: {hist_width} values is not slots ({slots}) x points x 2"
             )
-        params = self.manifest.get("params", {})
         t_h, t_f = hist_width // (2 * slots), fut_width // 2
-        for key, width in (("history_points", t_h), ("future_points", t_f)):
-            if key in params and int(params[key]) != width:
-                raise ModelError(
-                    f"{self.root / 'manifest.json'}: params.{key} is {params[key]} but the "
-                    f"shards hold {width} points"
-                )
+        check_points(self.root, self.manifest, t_h, t_f)
+        history_step_s, future_step_s = step_seconds(self.manifest)
 
         def values(name: str, dtype: Any) -> np.ndarray:
-            # one buffer per column; flatten() honours slice offsets; the copy makes it
-            # writable (arrow memory is read-only), once per column, not per sample
-            column = table.column(name).combine_chunks()
-            if pa.types.is_fixed_size_list(column.type):
-                column = column.flatten()
-            return np.array(column.to_numpy(zero_copy_only=False), dtype=dtype, copy=True)
-
-        def codes(name: str) -> tuple[Tensor, tuple[str, ...]]:
-            encoded = table.column(name).combine_chunks().dictionary_encode()
-            names = tuple(str(v) for v in encoded.dictionary.to_pylist())
-            return torch.from_numpy(encoded.indices.to_numpy().astype(np.int64)), names
+            return column_values(table, name, dtype)
 
         n = table.num_rows
-        segment, segment_names = codes("segment")
-        split, split_names = codes("split")
-        unknown = set(split_names) - {"train", "val", "test"}
-        if unknown:
-            raise ModelError(
-                f"{self.root}, column split: values {sorted(unknown)} (expected train, val, test)"
-            )
+        segment, segment_names = column_codes(table, "segment")
+        split, split_names = column_codes(table, "split")
+        check_splits(self.root, split_names)
         optional: dict[str, Tensor] = {}
         if "lc_frame" in table.schema.names:
             optional["lc_frame"] = torch.from_numpy(values("lc_frame", np.int32))
@@ -248,8 +188,8 @@ class StarGraphShards:
             segment_names=segment_names,
             split=split,
             split_names=split_names,
-            history_step_s=float(params.get("history_step_frames", 2)) / FRAMES_PER_SECOND,
-            future_step_s=float(params.get("future_step_frames", 5)) / FRAMES_PER_SECOND,
+            history_step_s=history_step_s,
+            future_step_s=future_step_s,
             **optional,
         )
         if self.pre_transform is not None:
