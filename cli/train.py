@@ -23,7 +23,16 @@ def main(
     batch_size: Annotated[int, typer.Option(help="Samples per step (the released code: 16).")] = 32,
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
     seed: Annotated[int, typer.Option(help="Seeds weights and shuffling.")] = 0,
-    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
+    lr: Annotated[
+        float | None, typer.Option(help="Adam's (peak) learning rate (default: the recipe's).")
+    ] = None,
+    recipe: Annotated[
+        str,
+        typer.Option(
+            help="default (standardised, offset from constant velocity, one-cycle lr: "
+            "measured best) or paper (Adam 1e-3 on raw feet, SPEC §6)."
+        ),
+    ] = "default",
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
     task: Annotated[
         str | None, typer.Option(help="stp or mtp; checked against the build (default: its own).")
@@ -46,6 +55,7 @@ def main(
             device=device,
             seed=seed,
             lr=lr,
+            recipe=recipe.lower(),
             threads=threads,
             console=console,
             task=task,

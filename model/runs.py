@@ -16,9 +16,10 @@ import torch
 
 from model.errors import ModelError
 from model.metrics import HORIZONS_S
+from model.recipe import LEGACY_RECIPE, STATS_FILE
 
 #: What a run folder holds; one stopped before its first last.pt is started afresh.
-RUN_FILES = ("config.json", "metrics.csv", "best.pt", "last.pt")
+RUN_FILES = ("config.json", "metrics.csv", "best.pt", "last.pt", STATS_FILE)
 METRIC_FIELDS = (
     "epoch",
     "train_loss",
@@ -30,7 +31,7 @@ METRIC_FIELDS = (
     "epoch_s",
 )
 #: What a config key meant in run folders written before the key existed.
-LEGACY_DEFAULTS: dict[str, Any] = {"task": "stp"}
+LEGACY_DEFAULTS: dict[str, Any] = {"task": "stp", "recipe": LEGACY_RECIPE}
 
 
 def read_config(run: Path) -> dict[str, Any]:

@@ -127,6 +127,9 @@ class Task(ABC):
     plot_prefix: ClassVar[str] = ""
     #: The batch size of validation and evaluation passes (no gradients, so larger).
     eval_batch_size: ClassVar[int] = 512
+    #: Options a recipe that offsets from the baseline sets (:mod:`model.recipe`): the
+    #: baseline's extrapolation already holds what they would add.
+    offset_options: ClassVar[Mapping[str, Any]] = {}
 
     # ------------------------------------------------------------------------- data
     @abstractmethod
@@ -179,6 +182,10 @@ class Task(ABC):
     def weight(self, batch: Any) -> int:
         """How many units :meth:`loss` averages over (the targets by default)."""
         return int(batch.num_targets)
+
+    def input_points(self, batch: Any) -> Tensor:
+        """The history points :math:`(..., 2)` the network reads, ft (what recipes standardise)."""
+        return batch.x
 
     def positions(self, output: Tensor) -> Tensor:
         """Point predictions :math:`(M, T_f, 2)` in ft from the output (the output itself)."""

@@ -23,6 +23,18 @@ import torch
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
+from model.recipe import (
+    DEFAULT_RECIPE,
+    STATS_FILE,
+    Standardisation,
+    fast_forward,
+    get_recipe,
+    identity_statistics,
+    recipe_loss,
+    scheduler,
+    training_statistics,
+    wrap,
+)
 from model.registry import task_of_build
 from model.results import predict
 from model.runs import (
@@ -41,7 +53,16 @@ from model.runs import (
 from model.typing import StrPath
 
 #: The options that must match for a run folder to be resumed (plus the task's options).
-RESUME_KEYS = ("task", "model", "data_manifest_sha256", "batch_size", "lr", "seed", "grad_clip")
+RESUME_KEYS = (
+    "task",
+    "recipe",
+    "model",
+    "data_manifest_sha256",
+    "batch_size",
+    "lr",
+    "seed",
+    "grad_clip",
+)
 
 
 @dataclass(frozen=True)
@@ -51,6 +72,7 @@ class TrainConfig:
     task: str
     model: str
     data: str
+    recipe: str = DEFAULT_RECIPE
     data_absolute: str = ""
     data_manifest_sha256: str = ""
     epochs: int = 50
@@ -87,12 +109,13 @@ def train(
     batch_size: int = 32,
     device: str = "cpu",
     seed: int = 0,
-    lr: float = 1e-3,
+    lr: float | None = None,
     grad_clip: float = 10.0,
     threads: int = 1,
     console: Any = None,
     task: str | None = None,
     options: Mapping[str, Any] | None = None,
+    recipe: str = DEFAULT_RECIPE,
 ) -> TrainResult:
     """Train ``model`` on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
@@ -104,7 +127,7 @@ def train(
         batch_size: Samples per optimiser step.
         device: ``cpu`` or ``cuda``.
         seed: Seeds the weights and the shuffling; same seed on the CPU, same numbers.
-        lr: Adam's learning rate (the paper's 0.001).
+        lr: Adam's (peak) learning rate; by default the recipe's (``paper``: 0.001).
         grad_clip: Gradient-norm clipping of the released code (0 turns it off).
         threads: CPU threads for torch (0: torch's default). The layers are small, so more
             threads gain little, and on a busy machine they spin-wait: 1 was 10x faster
@@ -113,6 +136,9 @@ def train(
         task: A task name to insist on the build's task; by default the build's own.
         options: The task's own options (:attr:`model.task.Task.options`, e.g. MTP's
             ``residual``), recorded in ``config.json``.
+        recipe: ``default`` (standardised, offset from constant velocity, one-cycle
+            learning rate: what trained best, :mod:`model.recipe`) or ``paper`` (Adam at
+            1e-3 on raw feet, SPEC §6).
     """
     data_dir = Path(data_dir)
     leaf = task_of_build(data_dir)
@@ -124,7 +150,13 @@ def train(
         raise ModelError(f"--epochs must be at least 1, got {epochs}")
     if batch_size < 1:
         raise ModelError(f"--batch-size must be at least 1, got {batch_size}")
+    how = get_recipe(recipe)
+    lr = how.lr if lr is None else lr
+    if lr <= 0:
+        raise ModelError(f"--lr must be positive, got {lr}")
     task_options = leaf.check_options(options or {})
+    if how.offset_baseline:
+        task_options = {**task_options, **leaf.offset_options}
     dev = resolve_device(device)
     run = Path(out)
     data = leaf.load(data_dir)
@@ -136,14 +168,28 @@ def train(
         )
     steps = horizon_steps(data.future_step_s, data.future_points)
 
+    stats: Standardisation | None = None
+    if how.wraps:
+        # a resumed run keeps the statistics it started with; a new one takes the train split's
+        stats_path = run / STATS_FILE
+        if (run / "last.pt").is_file() and stats_path.is_file():
+            stats = Standardisation.load(stats_path)
+        elif how.standardise:
+            stats = training_statistics(leaf, data, train_index, how.offset_baseline)
+        else:
+            stats = identity_statistics(data, how.offset_baseline)
+
     torch.manual_seed(seed)
-    net = leaf.network(model, data.future_points, task_options).to(dev)
+    net = wrap(how, leaf, leaf.network(model, data.future_points, task_options), stats).to(dev)
     optimizer = torch.optim.Adam(net.parameters(), lr=lr)
+    train_loader = leaf.batches(data, train_index, batch_size, shuffle=True)
+    schedule = scheduler(how, optimizer, epochs * len(train_loader))
     config = {
         **asdict(
             TrainConfig(
                 task=leaf.name,
                 model=model,
+                recipe=how.name,
                 **data_for_config(data_dir, run),
                 # the build's identity: a rebuilt folder must not be resumed into the same run
                 data_manifest_sha256=hashlib.sha256(
@@ -171,8 +217,14 @@ def train(
     resumed = resume_or_start(run, config, resume_keys, data_dir, net, optimizer, dev)
     history, best_rmse = resumed.history, resumed.best_val_rmse_m
     best_epoch, start = resumed.best_epoch, resumed.epoch
+    if schedule is not None and start:
+        # the schedule is a function of the step: an interrupted run resumes on it exactly;
+        # one resumed with more --epochs goes on along the schedule stretched to them
+        fast_forward(schedule, start * len(train_loader))
     run.mkdir(parents=True, exist_ok=True)
     write_text_atomic(json.dumps(config, indent=2, sort_keys=True) + "\n", run / "config.json")
+    if stats is not None:
+        stats.save(run / STATS_FILE)
 
     def say(text: str) -> None:
         if console is not None:
@@ -188,10 +240,10 @@ def train(
     say(
         f"training {'' if leaf.name == 'stp' else leaf.name.upper() + ' '}{model.upper()} "
         f"({config['parameters']:,} parameters) on {config['train_samples']:,} samples"
-        f"{targets}, validating on {config['val_samples']:,}; batch {batch_size}, {dev}"
+        f"{targets}, validating on {config['val_samples']:,}; batch {batch_size}, {dev}, "
+        f"recipe {how.name} (lr {lr:g}{', one-cycle' if schedule else ''})"
     )
 
-    train_loader = leaf.batches(data, train_index, batch_size, shuffle=True)
     val_loader = leaf.batches(data, val_index, max(batch_size, leaf.eval_batch_size))
     last_key = f"val_rmse_{HORIZONS_S[-1]}s"
     run_started = time.perf_counter()
@@ -214,11 +266,13 @@ def train(
                         batch = next(batches).to(dev, non_blocking=True)
                         data_s += time.perf_counter() - t_data
                         optimizer.zero_grad(set_to_none=True)
-                        loss = leaf.loss(leaf.forward(net, batch), batch)
+                        loss = recipe_loss(how, leaf, net, leaf.forward(net, batch), batch)
                         loss.backward()
                         if grad_clip > 0:
                             torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
                         optimizer.step()
+                        if schedule is not None:
+                            schedule.step()
                         # float() syncs a GPU each step; the running loss is what progress shows
                         w = leaf.weight(batch)
                         loss_sum += float(loss.detach()) * w

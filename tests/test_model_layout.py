@@ -199,12 +199,13 @@ def _make_old(run: Path, build: Path) -> None:
 @pytest.mark.usefixtures("one_thread")
 def test_an_old_stp_run_folder_resumes_evaluates_and_plots(tmp_path: Path) -> None:
     build = write_build(tmp_path / "build", num_targets=3, samples_per_target=10, seed=4)
-    straight = train(build, tmp_path / "straight", "r", epochs=2, batch_size=16)
+    # old run folders were trained with what is now the paper recipe
+    straight = train(build, tmp_path / "straight", "r", epochs=2, batch_size=16, recipe="paper")
     run = tmp_path / "old"
-    train(build, run, "r", epochs=1, batch_size=16)
+    train(build, run, "r", epochs=1, batch_size=16, recipe="paper")
     _make_old(run, build)
     assert "task" not in json.loads((run / "config.json").read_text())
-    resumed = train(build, run, "r", epochs=2, batch_size=16)
+    resumed = train(build, run, "r", epochs=2, batch_size=16, recipe="paper")
     assert resumed.resumed_from == 1 and resumed.epochs_done == 2
     keys = ("train_loss", "val_loss", "val_rmse_5s")
     assert [[r[k] for k in keys] for r in resumed.history] == [

@@ -62,29 +62,28 @@ def test_run_folder_and_same_seed_same_numbers(build: Path, tmp_path: Path) -> N
         "metrics.csv",
         "best.pt",
         "last.pt",
+        "standardisation.json",  # the default recipe's training-split statistics
     }
     assert _scores(a.run) == _scores(b.run) != _scores(c.run)
     wa = torch.load(a.run / "best.pt", weights_only=True)["model"]
     wb = torch.load(b.run / "best.pt", weights_only=True)["model"]
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
     config = json.loads((a.run / "config.json").read_text())
-    assert (config["model"], config["epochs"], config["lr"], config["parameters"]) == (
-        "g",
-        1,
-        0.001,
-        80_370,
-    )
+    assert (config["model"], config["epochs"], config["parameters"]) == ("g", 1, 80_370)
+    assert (config["recipe"], config["lr"]) == ("default", 0.003)
     row = next(csv.DictReader((a.run / "metrics.csv").open()))
     assert 0 < float(row["data_share"]) < 1 and float(row["samples_per_s"]) > 0
 
 
 def test_resume_continues_as_if_never_stopped(build: Path, tmp_path: Path) -> None:
-    straight = train(build, tmp_path / "straight", "r", epochs=2, batch_size=16)
-    train(build, tmp_path / "resumed", "r", epochs=1, batch_size=16)
-    resumed = train(build, tmp_path / "resumed", "r", epochs=2, batch_size=16)
+    # the paper's constant learning rate: raising --epochs goes on exactly (the default
+    # recipe's schedule stretches instead, tests/test_model_recipe.py)
+    straight = train(build, tmp_path / "straight", "r", epochs=2, batch_size=16, recipe="paper")
+    train(build, tmp_path / "resumed", "r", epochs=1, batch_size=16, recipe="paper")
+    resumed = train(build, tmp_path / "resumed", "r", epochs=2, batch_size=16, recipe="paper")
     assert resumed.resumed_from == 1 and resumed.epochs_done == 2
     assert _scores(straight.run) == _scores(resumed.run)
-    again = train(build, tmp_path / "resumed", "r", epochs=2, batch_size=16)
+    again = train(build, tmp_path / "resumed", "r", epochs=2, batch_size=16, recipe="paper")
     assert again.resumed_from == 2 and again.history == resumed.history  # nothing left to do
 
 

@@ -256,7 +256,13 @@ def test_a_few_steps_lower_the_loss(data) -> None:
 
 
 def test_run_folder_same_seed_same_numbers(build: Path, run: Path, tmp_path: Path) -> None:
-    assert {p.name for p in run.iterdir()} == {"config.json", "metrics.csv", "best.pt", "last.pt"}
+    assert {p.name for p in run.iterdir()} == {
+        "config.json",
+        "metrics.csv",
+        "best.pt",
+        "last.pt",
+        "standardisation.json",
+    }
     config = json.loads((run / "config.json").read_text())
     assert (config["task"], config["model"], config["parameters"]) == ("mtp", "gr", 88_562)
     assert config["train_targets"] > config["train_samples"] > 0
@@ -267,13 +273,15 @@ def test_run_folder_same_seed_same_numbers(build: Path, run: Path, tmp_path: Pat
     assert float(rows[1]["train_loss"]) < float(rows[0]["train_loss"])
 
 
-def test_resume_continues_as_if_never_stopped(build: Path, run: Path, tmp_path: Path) -> None:
-    train(build, tmp_path / "resumed", epochs=1, batch_size=16)
-    resumed = train(build, tmp_path / "resumed", epochs=2, batch_size=16)
+def test_resume_continues_as_if_never_stopped(build: Path, tmp_path: Path) -> None:
+    # the paper's constant learning rate: raising --epochs goes on exactly
+    straight = train(build, tmp_path / "straight", epochs=2, batch_size=16, recipe="paper")
+    train(build, tmp_path / "resumed", epochs=1, batch_size=16, recipe="paper")
+    resumed = train(build, tmp_path / "resumed", epochs=2, batch_size=16, recipe="paper")
     assert resumed.resumed_from == 1 and resumed.epochs_done == 2
-    assert _scores(resumed.run) == _scores(run)
+    assert _scores(resumed.run) == _scores(straight.run)
     with pytest.raises(ModelError, match="batch_size=16"):
-        train(build, tmp_path / "resumed", epochs=3, batch_size=8)
+        train(build, tmp_path / "resumed", epochs=3, batch_size=8, recipe="paper")
 
 
 def test_checkpoint_round_trip_and_evaluation(build: Path, run: Path, data) -> None:

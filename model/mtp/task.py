@@ -32,6 +32,8 @@ class MtpTask(Task):
     options = {"residual": True}
     plot_prefix = "mtp-"
     eval_batch_size = 256
+    # constant velocity starts from each target's position at t, as ``residual`` does
+    offset_options = {"residual": False}
 
     def load(self, data_dir: Path) -> MtpTensors:
         """Every sample of an MTP build as whole tensors."""
