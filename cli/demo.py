@@ -21,7 +21,11 @@ def main(
     epochs: Annotated[int, typer.Option(help="Training epochs (the paper trains 50).")] = 8,
     seed: Annotated[int, typer.Option(help="Seed of the recording and of the training.")] = 0,
 ) -> None:
-    """Synthesise a US-101 recording, build the paper's dataset, train GR, evaluate, plot."""
+    """Synthesise a US-101 recording, build the paper's dataset, train GR, evaluate, plot.
+
+    GR trains with the default recipe (`ngsim train --recipe default`), which passes
+    constant velocity within a few epochs.
+    """
     with user_errors():
         from model.evaluate import evaluate
         from model.plots import plot
@@ -49,17 +53,34 @@ def main(
         )
         console.print(f"{built.manifest['counts']['samples']:,} samples ({split}): {built.out_dir}")
 
-        console.rule(f"3/5 ngsim train: GR for {epochs} epochs")
+        console.rule(f"3/5 ngsim train: GR for {epochs} epochs, the default recipe")
         run_dir = out / "runs" / "gr"
-        train(built.out_dir, run_dir, model="gr", epochs=epochs, seed=seed, console=console)
+        train(
+            built.out_dir,
+            run_dir,
+            model="gr",
+            epochs=epochs,
+            seed=seed,
+            console=console,
+            recipe="default",
+        )
 
         console.rule("4/5 ngsim evaluate: Table I (RMSE in metres)")
-        console.print(evaluate([run_dir], built.out_dir).to_rich())
-        console.print(
-            f"[yellow]note:[/] {epochs} epochs on a {minutes:g}-minute recording leave GR far"
-            " from converged; it passes constant velocity after about 20 epochs on a 15-minute"
-            " one and keeps improving to epoch 50 (README, Table I)."
-        )
+        evaluation = evaluate([run_dir], built.out_dir)
+        console.print(evaluation.to_rich())
+        behind = evaluation.horizons_not_below("GR")
+        if not behind:
+            console.print(
+                f"GR is below constant velocity at every horizon after {epochs} epochs "
+                "(the default recipe; `--recipe paper`, the paper's Adam at 1e-3 on raw feet, "
+                "needs far more: README, Training recipes)."
+            )
+        else:
+            console.print(
+                f"[yellow]note:[/] after {epochs} epochs on a {minutes:g}-minute recording GR "
+                f"is not yet below constant velocity at {', '.join(f'{h} s' for h in behind)}:"
+                " too few samples or epochs; raise --minutes or --epochs (README, Table I)."
+            )
 
         console.rule("5/5 ngsim plot: Fig. 2 boxes, Fig. 3 scenes, training curves")
         for path in plot([run_dir], out / "plots"):

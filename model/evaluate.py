@@ -15,7 +15,7 @@ import torch
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
-from model.recipe import STATS_FILE, Standardisation, get_recipe, wrap
+from model.recipe import STATS_FILE, Standardisation, recipe_of_config, wrap
 from model.registry import task_of_build, task_of_config
 from model.results import LABELS, Evaluation, ModelResult, choose_split, label_of, predict
 from model.runs import build_of, cpu_threads, read_config
@@ -30,7 +30,7 @@ def load_run(run: StrPath, device: torch.device | None = None) -> tuple[torch.nn
     task = task_of_config(config)
     options = {k: config.get(k, v) for k, v in task.options.items()}
     net = task.network(config["model"], int(config["future_points"]), options)
-    recipe = get_recipe(str(config["recipe"]))
+    recipe = recipe_of_config(config)
     # the training split's statistics, as the run saved them, apply at evaluation too
     stats = Standardisation.load(run / STATS_FILE) if recipe.wraps else None
     net = wrap(recipe, task, net, stats)

@@ -86,11 +86,31 @@ DEFAULT_RECIPE = "default"
 LEGACY_RECIPE = "paper"
 
 
-def get_recipe(name: str) -> Recipe:
-    """The recipe called ``name`` (a ModelError naming the known ones otherwise)."""
+def get_recipe(name: str | Recipe) -> Recipe:
+    """The recipe called ``name`` (a ModelError naming the known ones otherwise).
+
+    A :class:`Recipe` itself is returned as it is (the benchmarks' variants of the default).
+    """
+    if isinstance(name, Recipe):
+        return name
     if name not in RECIPES:
         raise ModelError(f"--recipe {name!r}: expected one of {', '.join(RECIPES)}")
     return RECIPES[name]
+
+
+def recipe_config(recipe: Recipe) -> dict[str, Any]:
+    """What ``config.json`` records of a recipe: its name, and its fields if it is unnamed."""
+    if RECIPES.get(recipe.name) == recipe:
+        return {"recipe": recipe.name}
+    return {"recipe": recipe.name, "recipe_fields": asdict(recipe)}
+
+
+def recipe_of_config(config: dict[str, Any]) -> Recipe:
+    """The recipe a run's ``config.json`` records (``paper`` for runs from before recipes)."""
+    fields = config.get("recipe_fields")
+    if isinstance(fields, dict):
+        return Recipe(**fields)
+    return get_recipe(str(config.get("recipe", LEGACY_RECIPE)))
 
 
 @dataclass(frozen=True)

@@ -146,6 +146,17 @@ class Evaluation:
             ],
         }
 
+    def horizons_not_below(self, label: str, baseline: str = LABELS["cv"]) -> list[int]:
+        """The horizons (s) at which row ``label`` is not below row ``baseline``."""
+        rows = {r.label: r.rmse_m for r in self.results}
+        if label not in rows or baseline not in rows:
+            raise ModelError(f"the table has no {label!r} or no {baseline!r} row")
+        return [
+            h
+            for h, a, b in zip(self.horizons_s, rows[label], rows[baseline], strict=True)
+            if not a < b
+        ]
+
     def title(self) -> str:
         """What the table is over, in one line."""
         task = "" if self.task == "stp" else f"{self.task.upper()} "

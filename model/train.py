@@ -26,10 +26,12 @@ from model.metrics import HORIZONS_S, horizon_steps
 from model.recipe import (
     DEFAULT_RECIPE,
     STATS_FILE,
+    Recipe,
     Standardisation,
     fast_forward,
     get_recipe,
     identity_statistics,
+    recipe_config,
     recipe_loss,
     scheduler,
     training_statistics,
@@ -72,7 +74,6 @@ class TrainConfig:
     task: str
     model: str
     data: str
-    recipe: str = DEFAULT_RECIPE
     data_absolute: str = ""
     data_manifest_sha256: str = ""
     epochs: int = 50
@@ -115,7 +116,7 @@ def train(
     console: Any = None,
     task: str | None = None,
     options: Mapping[str, Any] | None = None,
-    recipe: str = DEFAULT_RECIPE,
+    recipe: str | Recipe = DEFAULT_RECIPE,
 ) -> TrainResult:
     """Train ``model`` on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
@@ -189,7 +190,6 @@ def train(
             TrainConfig(
                 task=leaf.name,
                 model=model,
-                recipe=how.name,
                 **data_for_config(data_dir, run),
                 # the build's identity: a rebuilt folder must not be resumed into the same run
                 data_manifest_sha256=hashlib.sha256(
@@ -210,6 +210,7 @@ def train(
             )
         ),
         **task_options,
+        **recipe_config(how),
     }
 
     last_path, best_path = run / "last.pt", run / "best.pt"
