@@ -167,3 +167,24 @@ def test_an_interrupted_default_run_resumes_on_its_schedule(build: Path, tmp_pat
     assert resumed.resumed_from == 1
     assert [r["train_loss"] for r in resumed.history] == [r["train_loss"] for r in straight.history]
     assert resumed.history[1]["val_rmse_5s"] == straight.history[1]["val_rmse_5s"]
+
+
+def test_cli_records_the_recipe_and_the_demo_check(build: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from cli.main import app
+
+    args = ["train", str(build), "--model", "r", "--epochs", "1", "--batch-size", "16"]
+    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "p"), "--recipe", "paper"])
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "p" / "config.json").read_text())["recipe"] == "paper"
+    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "q"), "--recipe", "quick"])
+    assert result.exit_code != 0 and "--recipe 'quick': expected one of" in result.output
+    # the demo's verdict: the horizons at which a row is not below constant velocity
+    ev = evaluate([tmp_path / "p"], split="val")
+    rows = {r.label: r.rmse_m for r in ev.results}
+    by_hand = [h for h, a, b in zip((1, 2, 3, 4, 5), rows["R"], rows["CV"], strict=True) if a >= b]
+    assert ev.horizons_not_below("R") == by_hand
+    assert ev.horizons_not_below("CV") == [1, 2, 3, 4, 5]
+    with pytest.raises(ModelError, match="no 'GR'"):
+        ev.horizons_not_below("GR")
