@@ -149,8 +149,28 @@ print(json.dumps({**job, "split_evaluated": ev.split, "samples": ev.num_samples,
 """
 
 
+def claim(run: Path) -> bool:
+    """Take the run for this runner (False when a live process of another runner has it)."""
+    lock = run.with_name(run.name + ".lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        holder = int(lock.read_text(encoding="utf-8").strip() or 0)
+        os.kill(holder, 0)  # raises when that process is gone
+        return False
+    except (FileNotFoundError, ProcessLookupError, ValueError):
+        pass
+    lock.write_text(str(os.getpid()), encoding="utf-8")
+    return True
+
+
 def run_job(job: dict, results: Path) -> dict | None:
-    """Train and evaluate one job in a child process; append its line to ``results``."""
+    """Train and evaluate one job in a child process; append its line to ``results``.
+
+    Several runners may work through the same plan at once: each skips the runs another
+    one holds (a lock file beside the run folder naming its process).
+    """
+    if not claim(Path(job["run"])):
+        return None
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     cmd = ["nice", "-n", "10", sys.executable, "-c", _CHILD, json.dumps(job)]
     started = time.perf_counter()
@@ -254,6 +274,9 @@ def main() -> None:
     parser.add_argument("--mtp-epochs", type=int, default=20)
     parser.add_argument("--mtp-frame-step", type=int, default=25)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--start", type=int, default=0, help="skip the first jobs of the plan (a second runner)"
+    )
     parser.add_argument("--report", action="store_true", help="only print the tables")
     args = parser.parse_args()
     workdir = Path(args.workdir)
@@ -262,7 +285,7 @@ def main() -> None:
     if not args.report:
         builds = make_builds(workdir, args.mtp_frame_step)
         done = {r["run"] for r in load_results(results)}
-        jobs = [j for j in plan(args, builds) if j["run"] not in done]
+        jobs = [j for j in plan(args, builds)[args.start :] if j["run"] not in done]
         print(f"{len(jobs)} trainings to run, {args.workers} at a time", flush=True)
         with ThreadPoolExecutor(args.workers) as pool:
             list(pool.map(lambda j: run_job(j, results), jobs))
