@@ -8,7 +8,7 @@ Everything on synthetic recordings made by ``ngsim synth`` (cached in the workdi
   for ``--recipe default`` and ``--recipe paper``, on the paper's ``--split random`` (val,
   10,000 samples) and on ``--split vehicle`` (held-out test vehicles: no leak);
 - **mtp**: GR against CV after ``--mtp-epochs`` epochs on an MTP build of a 5-minute
-  recording (an ego every ``--mtp-frame-step`` frames), both recipes.
+  recording (an ego every ``--mtp-frame-step`` frames, 10 s), both recipes.
 
 Each training runs in its own process (one torch thread, ``nice``), ``--workers`` at a
 time; a run folder that is already finished is not trained again, so the command can be
@@ -108,14 +108,15 @@ def plan(args: argparse.Namespace, builds: dict[str, Path]) -> list[dict]:
         ]
 
     jobs: list[dict] = []
+    mtp = builds["mtp"].name
     if "mtp" in parts:
-        jobs.append(job("mtp", "random", "default", "gr", 0, "mtp-default-gr-s0"))
+        jobs.append(job("mtp", "random", "default", "gr", 0, f"{mtp}-default-gr-s0"))
     if "table1" in parts and "gr" in models:
         jobs += [j for seed in range(args.seeds) for j in table1("gr", seed)]
     elif "recipes" in parts:
         jobs += [j for j in table1("gr", 0) if j["split"] == "random"]
     if "mtp" in parts:
-        jobs.append(job("mtp", "random", "paper", "gr", 0, "mtp-paper-gr-s0"))
+        jobs.append(job("mtp", "random", "paper", "gr", 0, f"{mtp}-paper-gr-s0"))
     if "recipes" in parts:
         for i, (label, change) in enumerate(VARIANTS.items()):
             variant = job("recipes", "random", label, "gr", 0, f"variant-{i}")
@@ -272,7 +273,7 @@ def main() -> None:
     parser.add_argument("--models", default="r,g,gr")
     parser.add_argument("--parts", default="recipes,table1,mtp")
     parser.add_argument("--mtp-epochs", type=int, default=20)
-    parser.add_argument("--mtp-frame-step", type=int, default=25)
+    parser.add_argument("--mtp-frame-step", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument(
         "--start", type=int, default=0, help="skip the first jobs of the plan (a second runner)"
