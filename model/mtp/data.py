@@ -8,7 +8,7 @@ whole-build tensors into batches of graphs (:func:`model.mtp.graph.collate_mtp`)
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from model.shards import (
     shard_files,
     step_seconds,
 )
+from model.tensors import concat_rows, select_rows, split_rows
 from model.typing import StrPath
 
 #: Target positions 1-8 (the ego's slots) and the rows of ``node_slots`` (the ego, then them).
@@ -105,9 +106,7 @@ class MtpTensors:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        return torch.nonzero(self.split == self.split_names.index(name)).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def num_targets(self, index: Tensor) -> int:
         """Present targets over the samples at ``index``."""
@@ -115,12 +114,7 @@ class MtpTensors:
 
     def select(self, index: Tensor) -> MtpTensors:
         """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
-        changes: dict[str, Any] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, Tensor):
-                changes[f.name] = value[index]
-        return replace(self, **changes)
+        return select_rows(self, index)
 
 
 def is_mtp_build(data_dir: StrPath) -> bool:
@@ -200,6 +194,9 @@ def _check_values(
     fail("node_slots", ((slots >= 0) & ~points_at).flatten(1).any(1), "names an empty node")
 
 
+#: Samples :class:`MtpChunkLoader` reads at once by default (two 8,192-row row groups
+#: of ``ngsim build`` are about 80 MB of arrays).
+CHUNK_ROWS = 32_768
 #: The columns :class:`MtpBuild` keeps in memory for every sample (a few bytes each).
 _INDEX_COLUMNS = ("segment", "ego_id", "frame", "split", "fut_mask")
 #: What it reads at load time to check the invariants, then drops.
@@ -301,9 +298,7 @@ class MtpBuild:
 
     def split_index(self, name: str) -> Tensor:
         """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        if name not in self.split_names:
-            return torch.empty(0, dtype=torch.long)
-        return torch.nonzero(self.split == self.split_names.index(name)).flatten()
+        return split_rows(self.split, self.split_names, name)
 
     def num_targets(self, index: Tensor) -> int:
         """Present targets over the samples at ``index``."""
@@ -324,8 +319,10 @@ class MtpBuild:
         tables = []
         for g in torch.unique(group_of).tolist():
             wanted = rows[order][group_of[order] == g] - self._group_starts[g]
-            table = self._read_group(*self._groups[g], self.columns)
-            tables.append(table.take(pa.array(wanted.numpy())))
+            # take() right away, so that one whole row group at most is held at a time
+            tables.append(
+                self._read_group(*self._groups[g], self.columns).take(pa.array(wanted.numpy()))
+            )
         if tables:
             table = pa.concat_tables(tables)
         elif self._groups:
@@ -480,7 +477,7 @@ class MtpChunkLoader:
         shuffle (bool, optional): Random row-group and sample order. (default: :obj:`False`)
         generator (torch.Generator, optional): Their generator. (default: :obj:`None`)
         chunk_rows (int, optional): Samples read at once, at least one row group.
-            (default: :obj:`32768`)
+            (default: :data:`CHUNK_ROWS`)
     """
 
     def __init__(
@@ -490,7 +487,7 @@ class MtpChunkLoader:
         batch_size: int,
         shuffle: bool = False,
         generator: torch.Generator | None = None,
-        chunk_rows: int = 32_768,
+        chunk_rows: int | None = None,
     ) -> None:
         if batch_size < 1:
             raise ModelError(f"batch size must be at least 1, got {batch_size}")
@@ -499,7 +496,7 @@ class MtpChunkLoader:
         self.batch_size = batch_size
         self.shuffle = shuffle
         self.generator = generator
-        self.chunk_rows = chunk_rows
+        self.chunk_rows = CHUNK_ROWS if chunk_rows is None else chunk_rows
 
     @property
     def num_samples(self) -> int:
@@ -536,7 +533,7 @@ class MtpChunkLoader:
                 rows = rows[torch.randperm(rows.numel(), generator=self.generator)]
             part = self.build.read(rows)
             if left is not None and left.num_samples:
-                part = _concat(left, part)
+                part = concat_rows(left, part)
                 rows = torch.cat([left_rows, rows])
             full = rows.numel() // self.batch_size * self.batch_size
             for k in range(0, full, self.batch_size):
@@ -551,13 +548,3 @@ class MtpChunkLoader:
             f"{self.__class__.__name__}({self.index.numel()}, batch_size={self.batch_size}, "
             f"chunk_rows={self.chunk_rows})"
         )
-
-
-def _concat(a: MtpTensors, b: MtpTensors) -> MtpTensors:
-    """The samples of ``a`` then those of ``b``."""
-    changes: dict[str, Any] = {}
-    for f in fields(a):
-        value = getattr(a, f.name)
-        if isinstance(value, Tensor):
-            changes[f.name] = torch.cat([value, getattr(b, f.name)])
-    return replace(a, **changes)
