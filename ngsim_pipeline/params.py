@@ -11,11 +11,25 @@ from dataclasses import dataclass
 from typing import Any
 
 
+TASKS = ("stp", "mtp", "cslstm")
+# shared/protocols/cslstm.md §1, in ds_id order.
+CSLSTM_SEGMENTS = (
+    "us-101/0750am-0805am",
+    "us-101/0805am-0820am",
+    "us-101/0820am-0835am",
+    "i-80/0400pm-0415pm",
+    "i-80/0500pm-0515pm",
+    "i-80/0515pm-0530pm",
+)
+_TUPLE_FIELDS = ("combined_locations", "cslstm_segments", "cslstm_lane_cap_locations")
+
+
 @dataclass(frozen=True)
 class BuildParams:
     """The selection and sample rules of SPEC §2-§3 (paper preset by default)."""
 
-    # ---------- which dataset: "stp" (SPEC §2-§3) or "mtp" (SPEC §4, docs/mtp.md)
+    # ---------- which dataset: "stp" (SPEC §2-§3), "mtp" (SPEC §4, docs/mtp.md) or
+    # "cslstm" (shared/protocols/cslstm.md)
     task: str = "stp"
 
     # ---------- which recordings (SPEC §2, last paragraph)
@@ -43,6 +57,22 @@ class BuildParams:
     mtp_min_targets: int = 1  # a sample needs at least this many targets
     mtp_max_surrounding: int = 24  # surrounding vehicles kept per sample (the rest counted)
 
+    # ---------- the CS-LSTM protocol (shared/protocols/cslstm.md; task "cslstm")
+    # §1: ds_id = position in this tuple (1-based); any other segment is skipped.
+    cslstm_segments: tuple[str, ...] = CSLSTM_SEGMENTS
+    cslstm_lane_cap_locations: tuple[str, ...] = ("us-101",)  # §2: lane = min(lane, cap) here
+    cslstm_lane_cap: int = 6  # §2: US-101's auxiliary lane, on- and off-ramp become lane 6
+    cslstm_lat_window_rows: int = 40  # §3 lateral: rows i - 40 and i + 40 (clipped)
+    cslstm_lon_history_rows: int = 30  # §3 longitudinal: v_hist over rows i - 30 .. i
+    cslstm_lon_future_rows: int = 50  # §3 longitudinal: v_fut over rows i .. i + 50
+    cslstm_braking_ratio: float = 0.8  # §3: braking when v_fut / v_hist < this (float32)
+    cslstm_grid_reach_ft: float = 90.0  # §4: |dy| < this
+    cslstm_grid_cell_ft: float = 15.0  # §4: cell = round((dy + reach) / this)
+    cslstm_train_upto: float = 0.7  # §5: train ids <= round(this * top)
+    cslstm_val_upto: float = 0.8  # §5: val ids <= round(this * top)
+    cslstm_history_rows: int = 30  # §6: kept when the frame of row 30 (0-based) <= t
+    cslstm_last_frame_margin: int = 1  # §6: ... and the track's last frame > t + this
+
     # ---------- split (SPEC §3, Split)
     split: str = "random"  # "random" (paper) or "vehicle"
     val_size: float = 10000.0  # a count (>= 1) or a fraction (< 1)
@@ -57,6 +87,11 @@ class BuildParams:
         return self.history_frames // self.history_step_frames + 1
 
     @property
+    def cslstm_grid_cells_per_lane(self) -> int:
+        """Cells per lane of the CS-LSTM grid: 13 for a 90 ft reach in 15 ft cells."""
+        return round(2 * self.cslstm_grid_reach_ft / self.cslstm_grid_cell_ft) + 1
+
+    @property
     def future_points(self) -> int:
         """Number of down-sampled future points (10 for the paper)."""
         return self.future_frames // self.future_step_frames
@@ -68,8 +103,12 @@ class BuildParams:
     def __post_init__(self) -> None:
         from ngsim_pipeline.errors import NgsimError
 
-        if self.task not in ("stp", "mtp"):
-            raise NgsimError(f"task must be 'stp' or 'mtp', got {self.task!r}")
+        if self.task not in TASKS:
+            raise NgsimError(f"task must be one of {', '.join(TASKS)}, got {self.task!r}")
+        if not 0 < self.cslstm_train_upto <= self.cslstm_val_upto <= 1:
+            raise NgsimError("need 0 < cslstm_train_upto <= cslstm_val_upto <= 1")
+        if self.cslstm_grid_cell_ft <= 0 or self.cslstm_grid_reach_ft <= 0:
+            raise NgsimError("cslstm_grid_cell_ft and cslstm_grid_reach_ft must be > 0")
         if self.mtp_frame_step < 1 or self.mtp_min_targets < 1 or self.mtp_max_surrounding < 0:
             raise NgsimError(
                 "mtp_frame_step and mtp_min_targets must be >= 1, mtp_max_surrounding >= 0"
@@ -92,8 +131,9 @@ class BuildParams:
         """Parameters from a manifest's `params` (derived and unknown keys ignored)."""
         names = {f.name for f in dataclasses.fields(cls)}
         kept = {k: v for k, v in values.items() if k in names}
-        if "combined_locations" in kept:
-            kept["combined_locations"] = tuple(kept["combined_locations"])
+        for name in _TUPLE_FIELDS:
+            if name in kept:
+                kept[name] = tuple(kept[name])
         return cls(**kept)
 
     def with_overrides(self, overrides: dict[str, str]) -> BuildParams:
@@ -126,13 +166,27 @@ class BuildParams:
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (tuples as lists), keys sorted."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        out["combined_locations"] = list(self.combined_locations)
+        for name in _TUPLE_FIELDS:
+            out[name] = list(out[name])
         return dict(sorted(out.items()))
 
 
 PAPER_PRESET = BuildParams()
 # The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
 PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
-PRESETS: dict[str, BuildParams] = {"paper": PAPER_PRESET, "paper-mtp": PAPER_MTP_PRESET}
+# The CS-LSTM protocol: both sites; the loader's t_h 30, t_f 50, d_s 2 (16 + 25 points).
+CSLSTM_PRESET = BuildParams(
+    task="cslstm",
+    combined_locations=("us-101", "i-80"),
+    history_frames=30,
+    future_frames=50,
+    history_step_frames=2,
+    future_step_frames=2,
+)
+PRESETS: dict[str, BuildParams] = {
+    "paper": PAPER_PRESET,
+    "paper-mtp": PAPER_MTP_PRESET,
+    "cslstm": CSLSTM_PRESET,
+}
 
-__all__ = ["BuildParams", "PAPER_MTP_PRESET", "PAPER_PRESET", "PRESETS"]
+__all__ = ["BuildParams", "CSLSTM_PRESET", "PAPER_MTP_PRESET", "PAPER_PRESET", "PRESETS", "TASKS"]

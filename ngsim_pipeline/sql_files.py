@@ -13,7 +13,9 @@ _PREFIX = re.compile(r"^\d+_")
 _TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
 _STREAMED_LINE = re.compile(r"^-- streamed: ([a-z_, ]+)$", re.MULTILINE)
 _VIEW_LINE = re.compile(r"^-- materialised as: view$", re.MULTILINE)
-TASKS = ("stp", "mtp")
+TASKS = ("stp", "mtp", "cslstm")
+# A file without a `-- task:` line belongs to the paper's two tasks; CS-LSTM names its own.
+DEFAULT_TASKS = ("stp", "mtp")
 
 
 @dataclass(frozen=True)
@@ -33,10 +35,10 @@ class SqlRelation:
 
     @property
     def tasks(self) -> tuple[str, ...]:
-        """The tasks whose builds run this file (a `-- task:` header line; default both)."""
+        """The tasks whose builds run this file (a `-- task:` header line; default stp, mtp)."""
         found = _TASK_LINE.search(self.header_text)
         if found is None:
-            return TASKS
+            return DEFAULT_TASKS
         return tuple(task.strip() for task in found.group(1).split(","))
 
     @property

@@ -3,6 +3,7 @@
 -- and resolved conflicting rows (SPEC §1).
 -- A view: ingest already wrote these types, so a copy would only cost time and disk.
 -- materialised as: view
+-- task: stp, mtp, cslstm
 -- parameters: none
 with
 

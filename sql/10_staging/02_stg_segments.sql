@@ -2,6 +2,7 @@
 -- one row per segment.
 -- Per-segment files are built whatever their site; from a combined CSV only the
 -- locations in $combined_locations are (the paper preset: us-101).
+-- task: stp, mtp, cslstm
 -- parameters: $combined_locations
 with
 
