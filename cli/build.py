@@ -46,10 +46,17 @@ def main(
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Build folder to write.")],
     task: Annotated[
-        str, typer.Option(help="stp: single-trajectory (SPEC §3); mtp: multi-trajectory (§4).")
-    ] = "stp",
+        str | None,
+        typer.Option(
+            help="stp: single-trajectory (SPEC §3); mtp: multi-trajectory (§4);"
+            " cslstm: the CS-LSTM protocol (default: the preset's task, else stp)."
+        ),
+    ] = None,
     preset: Annotated[
-        str | None, typer.Option(help="Parameter preset (default: paper, or paper-mtp for mtp).")
+        str | None,
+        typer.Option(
+            help="Parameter preset: paper, paper-mtp or cslstm (default: the task's own)."
+        ),
     ] = None,
     split: Annotated[
         str | None, typer.Option(help="random (paper) or vehicle (no target in two splits).")
@@ -82,13 +89,14 @@ def main(
     with user_errors():
         from ngsim_pipeline.build import build
         from ngsim_pipeline.errors import NgsimError
-        from ngsim_pipeline.params import PRESETS
+        from ngsim_pipeline.params import PRESETS, TASKS
 
-        if task not in ("stp", "mtp"):
-            raise NgsimError(f"--task expects stp or mtp, got {task!r}")
-        preset = preset or ("paper" if task == "stp" else "paper-mtp")
+        if task is not None and task not in TASKS:
+            raise NgsimError(f"--task expects one of {', '.join(TASKS)}, got {task!r}")
+        preset = preset or {"mtp": "paper-mtp", "cslstm": "cslstm"}.get(task or "stp", "paper")
         if preset not in PRESETS:
             raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
+        task = task or PRESETS[preset].task
         overrides = _parse_overrides(set_ or [])
         for name, value in (
             ("split", split),
@@ -109,6 +117,9 @@ def main(
             progress=not quiet,
         )
     manifest = result.manifest
+    if manifest["task"] == "cslstm":
+        _print_cslstm(manifest, result.out_dir)
+        return
     table = Table(
         title="Target funnel: vehicles still selected after each criterion",
         caption=_funnel_caption(manifest["params"]),
@@ -137,3 +148,40 @@ def main(
             f" samples or more; validation uses the paper's share: {manifest['split']['n_val']:,}"
         )
     console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")
+
+
+def _print_cslstm(manifest: dict, out_dir: Path) -> None:
+    """Per recording and split: rows, samples, labels, grid occupancy; skipped segments."""
+    table = Table(title="CS-LSTM protocol: kept rows (samples) per recording and split")
+    for column in ("ds", "segment", "split", "vehicles", "rows", "samples", "lat L/R", "brake"):
+        table.add_column(column, justify="left" if column in ("segment", "split") else "right")
+    table.add_column("cells / sample", justify="right")
+    by_ds = {s["segment"]: s["ds_id"] for s in manifest["segments"]}
+    for segment, splits in manifest["counts"]["by_recording"].items():
+        for split in ("train", "val", "test"):
+            c = splits.get(split)
+            if c is None:
+                continue
+            per_sample = c["occupied_cells"] / c["n_samples"] if c["n_samples"] else 0.0
+            table.add_row(
+                str(by_ds[segment]),
+                segment,
+                split,
+                f"{c['n_vehicles']:,}",
+                f"{c['n_rows']:,}",
+                f"{c['n_samples']:,}",
+                f"{c['lat_left']:,}/{c['lat_right']:,}",
+                f"{c['lon_braking']:,}",
+                f"{per_sample:.2f}",
+            )
+    console.print(table)
+    for s in manifest["segments"]:
+        if not s["is_built"]:
+            console.print(f"skipped {s['segment']}: {s['skip_reason']}")
+    counts = manifest["counts"]
+    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
+    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
+    console.print(
+        f"wrote {len(manifest['shards'])} shard(s), {len(manifest['tracks'])} tracks file(s)"
+        f" and manifest.json to {out_dir}"
+    )

@@ -17,7 +17,7 @@ from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifes
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
-from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.shards import write_cslstm_tracks, write_shards
 
 INSPECT_DB_NAME = "inspect.duckdb"
 _DUCKDB_MAGIC = b"DUCK"
@@ -117,7 +117,7 @@ def build(
     force: bool = False,
     progress: bool = True,
 ) -> BuildResult:
-    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically."""
+    """Build the task's dataset (STP, MTP or the CS-LSTM protocol) into `out_dir`, atomically."""
     out_dir = Path(out_dir)
     if not inputs:
         raise NgsimError("no input given: name NGSIM files, folders or an ingested database")
@@ -149,12 +149,14 @@ def build(
                     bar.update(task, detail=f"shards: window {done:,} of {total:,}")
 
                 shards = write_shards(con, staged, params, on_window=window_done)
+                tracks = write_cslstm_tracks(con, staged) if params.task == "cslstm" else []
                 manifest = build_manifest(
                     con=con,
                     params=params,
                     inputs=input_files,
                     shards=shards,
                     package_version=__version__,
+                    tracks=tracks,
                 )
                 write_manifest(manifest, staged)
                 bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
@@ -171,7 +173,7 @@ def build(
 
 def _fsync_tree(folder: Path) -> None:
     """Flush every file so that the rename publishes complete data after a crash."""
-    for path in folder.iterdir():
+    for path in sorted(folder.rglob("*")):
         if path.is_file():
             fd = os.open(path, os.O_RDONLY)
             try:

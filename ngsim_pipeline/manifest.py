@@ -10,7 +10,7 @@ from typing import Any
 import duckdb
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import ShardFile, shard_schema
+from ngsim_pipeline.shards import ShardFile, cslstm_tracks_schema, shard_schema
 
 SCHEMA_VERSION = 1
 MANIFEST_NAME = "manifest.json"
@@ -123,6 +123,82 @@ def split_from(con: duckdb.DuckDBPyConnection, params: BuildParams) -> dict[str,
     }
 
 
+_CSLSTM_COUNT_COLUMNS = (
+    "n_rows",
+    "n_vehicles",
+    "n_samples",
+    "dropped_track_too_short",
+    "dropped_history_too_short",
+    "dropped_future_too_short",
+    "lat_keep",
+    "lat_left",
+    "lat_right",
+    "lon_normal",
+    "lon_braking",
+    "occupied_cells",
+    "samples_without_neighbours",
+)
+
+
+def cslstm_counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
+    """Rows, samples, labels and grid occupancy per recording and split, and in total."""
+    by_recording: dict[str, dict[str, dict[str, int]]] = {}
+    totals = dict.fromkeys(_CSLSTM_COUNT_COLUMNS, 0)
+    by_split: dict[str, int] = {}
+    columns = ", ".join(_CSLSTM_COUNT_COLUMNS)
+    for segment, split, *values in _rows(
+        con, f"select segment, split, {columns} from cslstm_counts order by ds_id, split"
+    ):
+        counts = {k: int(v) for k, v in zip(_CSLSTM_COUNT_COLUMNS, values, strict=True)}
+        by_recording.setdefault(segment, {})[split] = counts
+        by_split[split] = by_split.get(split, 0) + counts["n_samples"]
+        totals = {k: totals[k] + counts[k] for k in totals}
+    return {
+        "samples": totals["n_samples"],
+        "samples_by_split": dict(sorted(by_split.items())),
+        "totals": totals,
+        "by_recording": by_recording,
+        **_ingest_faults(con),
+    }
+
+
+def cslstm_split_from(con: duckdb.DuckDBPyConnection, params: BuildParams) -> dict[str, Any]:
+    """The protocol's split bounds per recording (top id, ul1, ul2)."""
+    bounds = {
+        segment: {"ds_id": int(ds), "top_id": int(top), "ul1": int(ul1), "ul2": int(ul2)}
+        for segment, ds, top, ul1, ul2 in _rows(
+            con,
+            "select distinct s.segment, v.ds_id, v.top_id, v.ul1, v.ul2"
+            " from int_cslstm_vehicle_splits v join int_cslstm_segments s using (ds_id)"
+            " order by v.ds_id",
+        )
+    }
+    return {
+        "method": "cslstm",
+        "train_upto": params.cslstm_train_upto,
+        "val_upto": params.cslstm_val_upto,
+        "bounds": bounds,
+    }
+
+
+def _cslstm_segments(con: duckdb.DuckDBPyConnection) -> list[dict[str, Any]]:
+    return [
+        {
+            "segment": s,
+            "location": loc,
+            "source_shape": shape,
+            "is_built": bool(built),
+            "ds_id": None if ds is None else int(ds),
+            "skip_reason": reason,
+        }
+        for s, loc, shape, built, ds, reason in _rows(
+            con,
+            "select segment, location, source_shape, is_built, ds_id, skip_reason"
+            " from int_cslstm_segments order by 1",
+        )
+    ]
+
+
 def build_manifest(
     *,
     con: duckdb.DuckDBPyConnection,
@@ -130,8 +206,11 @@ def build_manifest(
     inputs: Sequence[dict[str, Any]],
     shards: Sequence[ShardFile],
     package_version: str,
+    tracks: Sequence[ShardFile] = (),
 ) -> dict[str, Any]:
     """Everything a reader of the shards needs to know about how they were made."""
+    if params.task == "cslstm":
+        return _cslstm_manifest(con, params, inputs, shards, package_version, tracks)
     segments = [
         {"segment": s, "location": loc, "source_shape": shape, "is_built": bool(built)}
         for s, loc, shape, built in _rows(
@@ -153,6 +232,37 @@ def build_manifest(
         "split": split_from(con, params),
         "shards": [{"name": f.name, "rows": f.rows, "sha256": f.sha256} for f in shards],
         "columns": {field.name: str(field.type) for field in schema},
+    }
+
+
+def _cslstm_manifest(
+    con: duckdb.DuckDBPyConnection,
+    params: BuildParams,
+    inputs: Sequence[dict[str, Any]],
+    shards: Sequence[ShardFile],
+    package_version: str,
+    tracks: Sequence[ShardFile],
+) -> dict[str, Any]:
+    """The manifest of a CS-LSTM build: as the others, plus ds_ids, bounds and tracks files."""
+    schema = shard_schema(params)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "task": params.task,
+        "package": {"name": "ngsim-pipeline", "version": package_version},
+        "params": params.as_dict()
+        | {
+            "history_points": params.history_points,
+            "future_points": params.future_points,
+            "grid_cells": 3 * params.cslstm_grid_cells_per_lane,
+        },
+        "inputs": sorted(inputs, key=lambda item: item["name"]),
+        "segments": _cslstm_segments(con),
+        "counts": cslstm_counts_from(con),
+        "split": cslstm_split_from(con, params),
+        "shards": [{"name": f.name, "rows": f.rows, "sha256": f.sha256} for f in shards],
+        "tracks": [{"name": f.name, "rows": f.rows, "sha256": f.sha256} for f in tracks],
+        "columns": {field.name: str(field.type) for field in schema},
+        "tracks_columns": {field.name: str(field.type) for field in cslstm_tracks_schema()},
     }
 
 

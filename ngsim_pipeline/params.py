@@ -10,7 +10,6 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-
 TASKS = ("stp", "mtp", "cslstm")
 # shared/protocols/cslstm.md §1, in ds_id order.
 CSLSTM_SEGMENTS = (

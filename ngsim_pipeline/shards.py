@@ -16,7 +16,12 @@ from ngsim_pipeline.pipeline import bind_values, streamed_relation
 
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
 N_TARGET_PLACES = 8  # MTP: the ego's slots 1-8 (docs/mtp.md)
-SORT_KEYS = {"stp": ("segment", "target_id", "frame"), "mtp": ("segment", "frame", "ego_id")}
+SORT_KEYS = {
+    "stp": ("segment", "target_id", "frame"),
+    "mtp": ("segment", "frame", "ego_id"),
+    "cslstm": ("ds_id", "vehicle_id", "frame"),
+}
+CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
 
 
 @dataclass(frozen=True)
@@ -100,9 +105,48 @@ def mtp_schema(params: BuildParams) -> pa.Schema:
     )
 
 
+def cslstm_schema(params: BuildParams) -> pa.Schema:
+    """The CS-LSTM shard schema: the `.mat` traj row of the protocol (§7) with its split."""
+    cells = 3 * params.cslstm_grid_cells_per_lane
+    return pa.schema(
+        [
+            _field("ds_id", pa.int8()),
+            _field("vehicle_id", pa.int32()),
+            _field("frame", pa.int32()),
+            _field("local_x", pa.float32()),
+            _field("local_y", pa.float32()),
+            _field("lane_id", pa.int8()),
+            _field("lat_maneuver", pa.int8()),
+            _field("lon_maneuver", pa.int8()),
+            _field("grid", _fixed(pa.int32(), cells)),
+            _field("split", pa.string()),
+        ]
+    )
+
+
+def cslstm_tracks_schema() -> pa.Schema:
+    """The CS-LSTM tracks files: one row per (split, ds_id, vehicle_id), rows in frame order."""
+    return pa.schema(
+        [
+            _field("split", pa.string()),
+            _field("ds_id", pa.int8()),
+            _field("vehicle_id", pa.int32()),
+            _field("frames", pa.list_(pa.field("item", pa.int32(), nullable=False))),
+            _field("x", pa.list_(pa.field("item", pa.float32(), nullable=False))),
+            _field("y", pa.list_(pa.field("item", pa.float32(), nullable=False))),
+        ]
+    )
+
+
+def cslstm_tracks_dir(build_dir: Path) -> Path:
+    """Where a CS-LSTM build keeps its tracks files (the one place that says so)."""
+    return Path(build_dir) / CSLSTM_TRACKS_DIR
+
+
 def shard_schema(params: BuildParams) -> pa.Schema:
     """The shard schema of the task being built."""
-    return stp_schema(params) if params.task == "stp" else mtp_schema(params)
+    schemas = {"stp": stp_schema, "mtp": mtp_schema, "cslstm": cslstm_schema}
+    return schemas[params.task](params)
 
 
 def _file_sha256(path: Path) -> str:
@@ -186,6 +230,8 @@ def write_shards(
     by window (`on_window(done, total)` reports progress), so memory stays bounded.
     """
     schema = shard_schema(params)
+    if params.task == "cslstm":
+        return _write_cslstm(con, out_dir, schema, layout)
     sink = _ShardSink(out_dir, schema, layout)
     columns = ", ".join(schema.names)
     if params.task == "stp":
@@ -206,3 +252,33 @@ def write_shards(
         if on_window is not None:
             on_window(done, len(windows))
     return sink.close()
+
+
+def _stream(con: duckdb.DuckDBPyConnection, query: str, sink: _ShardSink, batch_rows: int) -> None:
+    """Feed a query's rows to a sink in record batches, never the whole result at once."""
+    reader = con.sql(query).to_arrow_reader(batch_rows)
+    for batch in reader:
+        sink.add(pa.Table.from_batches([batch]).select(sink.schema.names))
+
+
+def _write_cslstm(
+    con: duckdb.DuckDBPyConnection, out_dir: Path, schema: pa.Schema, layout: ShardLayout
+) -> list[ShardFile]:
+    """The kept rows of the protocol as shards, streamed in row groups."""
+    sink = _ShardSink(out_dir, schema, layout)
+    columns = ", ".join(schema.names)
+    _stream(con, f"select {columns} from cslstm_shard_samples", sink, layout.rows_per_row_group)
+    return sink.close()
+
+
+def write_cslstm_tracks(
+    con: duckdb.DuckDBPyConnection, out_dir: Path, *, layout: ShardLayout = ShardLayout()
+) -> list[ShardFile]:
+    """The splits' tracks of a CS-LSTM build as `tracks/part-NNNNN.parquet` (names relative)."""
+    tracks_dir = cslstm_tracks_dir(out_dir)
+    tracks_dir.mkdir()
+    schema = cslstm_tracks_schema()
+    sink = _ShardSink(tracks_dir, schema, layout)
+    columns = ", ".join(schema.names)
+    _stream(con, f"select {columns} from cslstm_shard_tracks", sink, layout.rows_per_row_group)
+    return [ShardFile(f"{CSLSTM_TRACKS_DIR}/{f.name}", f.rows, f.sha256) for f in sink.close()]

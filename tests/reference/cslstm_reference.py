@@ -85,9 +85,7 @@ def longitudinal(y: list[np.float32], i: int) -> int:
     return 2 if ratio < 0.8 else 1
 
 
-def grid_cells(
-    lane: int, y0: np.float32, at_frame: list[tuple[int, int, np.float32]]
-) -> list[int]:
+def grid_cells(lane: int, y0: np.float32, at_frame: list[tuple[int, int, np.float32]]) -> list[int]:
     """§4: the 39 cells of a row in lane `lane` at `y0`, from (vehicle, lane, y) at its frame."""
     grid = [0] * 39
     # rows in the rows' order (vehicle id ascending): the last one written into a cell wins
