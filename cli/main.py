@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from cli import build, demo, evaluate, explain, ingest, plot, sql, synth, train
+from cli import build, demo, evaluate, explain, export, ingest, plot, sql, synth, train
 
 app = typer.Typer(
     name="ngsim",
@@ -13,7 +13,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-for module in (demo, synth, ingest, build, sql, explain, train, evaluate, plot):
+for module in (demo, synth, ingest, build, sql, explain, export, train, evaluate, plot):
     app.add_typer(module.app)
 
 if __name__ == "__main__":

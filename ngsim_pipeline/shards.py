@@ -138,6 +138,11 @@ def cslstm_tracks_schema() -> pa.Schema:
     )
 
 
+def build_files(build_dir: Path, manifest: dict, kind: str = "shards") -> list[Path]:
+    """The files of a build its manifest lists under `kind` ("shards", or "tracks"), in order."""
+    return [Path(build_dir) / entry["name"] for entry in manifest.get(kind, [])]
+
+
 def cslstm_tracks_dir(build_dir: Path) -> Path:
     """Where a CS-LSTM build keeps its tracks files (the one place that says so)."""
     return Path(build_dir) / CSLSTM_TRACKS_DIR

@@ -1,0 +1,116 @@
+"""`ngsim export --format cslstm-mat`: a CS-LSTM build as the released script's `.mat` files.
+
+Protocol §7: `TrainSet.mat`, `ValSet.mat`, `TestSet.mat`, each with `traj` (float32 N x 47:
+ds_id, vehicle_id, frame, x, y, lane, lat, lon, grid[39]) and `tracks` (a cell array of shape
+(largest ds_id, largest vehicle_id) of the split; cell {ds, veh} a 3 x T float32 track, or
+0 x 0 where the vehicle is not in the split). MATLAB's default format (v5), so that
+`scipy.io.loadmat` and CS-LSTM's own `ngsimDataset` read them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
+from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
+from ngsim_pipeline.shards import build_files
+
+MAT_FILES = {"train": "TrainSet.mat", "val": "ValSet.mat", "test": "TestSet.mat"}
+TRAJ_LEADING = ("ds_id", "vehicle_id", "frame", "local_x", "local_y", "lane_id")
+TRAJ_LABELS = ("lat_maneuver", "lon_maneuver")
+
+
+def _read(paths: list[Path], columns: list[str], split: str) -> pa.Table:
+    tables = []
+    for path in paths:
+        table = pq.read_table(path, columns=columns)
+        tables.append(table.filter(pc.equal(table["split"], split)))
+    return pa.concat_tables(tables)
+
+
+def traj_matrix(samples: pa.Table) -> np.ndarray:
+    """The `traj` variable: one float32 row of 47 per kept row, in the shards' order."""
+    cells = samples.schema.field("grid").type.list_size
+    out = np.empty((samples.num_rows, len(TRAJ_LEADING) + len(TRAJ_LABELS) + cells), np.float32)
+    for k, name in enumerate(TRAJ_LEADING + TRAJ_LABELS):
+        out[:, k] = samples[name].to_numpy()
+    grid = pc.list_flatten(samples["grid"]).to_numpy().reshape(-1, cells)
+    out[:, len(TRAJ_LEADING) + len(TRAJ_LABELS) :] = grid
+    return out
+
+
+def tracks_cells(tracks: pa.Table) -> np.ndarray:
+    """The `tracks` cell array: (largest ds_id, largest vehicle_id), 3 x T float32 per cell."""
+    if tracks.num_rows == 0:
+        return np.empty((0, 0), dtype=object)
+    ds_ids = tracks["ds_id"].to_numpy()
+    vehicle_ids = tracks["vehicle_id"].to_numpy()
+    cells = np.empty((int(ds_ids.max()), int(vehicle_ids.max())), dtype=object)
+    for index in np.ndindex(cells.shape):
+        cells[index] = np.zeros((0, 0))  # MATLAB's [] where the vehicle is not in the split
+    offsets = tracks["frames"].combine_chunks().offsets.to_numpy()
+    rows = np.stack(
+        [
+            pc.list_flatten(tracks[name]).to_numpy().astype(np.float32)
+            for name in ("frames", "x", "y")
+        ]
+    )
+    for row, (ds, vehicle) in enumerate(zip(ds_ids, vehicle_ids, strict=True)):
+        cells[ds - 1, vehicle - 1] = rows[:, offsets[row] : offsets[row + 1]].copy()
+    return cells
+
+
+def _check_out(out_dir: Path, force: bool) -> None:
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise NgsimError(f"{out_dir} exists and is not a folder")
+    if any(out_dir.iterdir()) and not force:
+        raise NgsimError(f"{out_dir} is not empty; pass --force to replace it")
+
+
+def export_cslstm_mat(
+    build_dir: str | Path,
+    out_dir: str | Path,
+    *,
+    force: bool = False,
+    on_split: Callable[[str, int], None] | None = None,
+) -> list[Path]:
+    """Write the three `.mat` files of a CS-LSTM build into `out_dir`, atomically."""
+    from scipy.io import savemat
+
+    build_dir, out_dir = Path(build_dir), Path(out_dir)
+    if not (build_dir / MANIFEST_NAME).is_file():
+        raise NgsimError(f"{build_dir}: not an ngsim build (no {MANIFEST_NAME})")
+    manifest = read_manifest(build_dir)
+    if manifest.get("task") != "cslstm":
+        raise NgsimError(
+            f"{build_dir}: a {manifest.get('task')!r} build; the cslstm-mat export needs a"
+            " build made with --preset cslstm"
+        )
+    _check_out(out_dir, force)
+    shard_paths = build_files(build_dir, manifest, "shards")
+    track_paths = build_files(build_dir, manifest, "tracks")
+    sample_columns = [*TRAJ_LEADING, *TRAJ_LABELS, "grid", "split"]
+    staged = partial_dir(out_dir)
+    try:
+        for split, name in MAT_FILES.items():
+            traj = traj_matrix(_read(shard_paths, sample_columns, split))
+            cells = tracks_cells(
+                _read(track_paths, ["ds_id", "vehicle_id", "frames", "x", "y", "split"], split)
+            )
+            savemat(staged / name, {"traj": traj, "tracks": cells}, do_compression=False)
+            if on_split is not None:
+                on_split(split, traj.shape[0])
+        publish_dir(staged, out_dir)
+    except BaseException:
+        discard(staged)
+        raise
+    return [out_dir / name for name in MAT_FILES.values()]
