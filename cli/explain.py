@@ -23,7 +23,15 @@ def main(
     """Every criterion measured against its threshold, and what became of the candidates."""
     with user_errors():
         from ngsim_pipeline.explain import explain_vehicle
+        from ngsim_pipeline.inspect import open_build
 
+        with open_build(build_dir) as built:
+            task = built.manifest["task"]
+        if task == "cslstm":
+            from ngsim_pipeline.cslstm_explain import explain_cslstm_vehicle
+
+            _print_cslstm(explain_cslstm_vehicle(build_dir, vehicle, segment))
+            return
         ex = explain_vehicle(build_dir, vehicle, segment)
     verdict = "a target" if ex.is_target else f"not a target (first failed: {ex.first_failed})"
     console.print(f"[bold]vehicle {ex.vehicle_id}[/] in {ex.segment}: {verdict}")
@@ -39,3 +47,29 @@ def main(
         if ex.samples_by_split:
             split = ", ".join(f"{k} {v:,}" for k, v in ex.samples_by_split.items())
             console.print(f"  samples by split: {split}")
+
+
+_LAT = {1: "keep", 2: "left", 3: "right"}
+_LON = {1: "normal", 2: "braking"}
+
+
+def _print_cslstm(ex) -> None:
+    console.print(
+        f"[bold]vehicle {ex.vehicle_id}[/] in {ex.segment} (ds_id {ex.ds_id}): {ex.split}"
+        f" ({ex.split_rule()}; top id {ex.top_id:,})"
+    )
+    console.print(f"  rows: {ex.n_rows:,}, frames {ex.first_frame} .. {ex.last_frame}")
+    if ex.kept_frames:
+        first, last = ex.kept_frames
+        console.print(f"  [green]kept: {ex.kept:,} rows, frames {first} .. {last}[/]")
+    else:
+        console.print("  [red]kept: none[/]")
+    for run in ex.dropped:
+        console.print(
+            f"  [red]dropped, {run.reason}: {run.rows:,} row(s), frames"
+            f" {run.first_frame} .. {run.last_frame}[/]"
+        )
+    lat = ", ".join(f"{_LAT[k]} {n:,}" for k, n in ex.lat_counts.items())
+    lon = ", ".join(f"{_LON[k]} {n:,}" for k, n in ex.lon_counts.items())
+    if ex.kept:
+        console.print(f"  labels of kept rows: lateral {lat}; longitudinal {lon}")
