@@ -22,6 +22,8 @@ from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.shards import build_files
 
+# scipy writes the date into the 116-byte text header; a fixed text keeps exports byte-identical.
+MAT_HEADER = b"MATLAB 5.0 MAT-file, Platform: ngsim-pipeline, CS-LSTM protocol export".ljust(116)
 MAT_FILES = {"train": "TrainSet.mat", "val": "ValSet.mat", "test": "TestSet.mat"}
 TRAJ_LEADING = ("ds_id", "vehicle_id", "frame", "local_x", "local_y", "lane_id")
 TRAJ_LABELS = ("lat_maneuver", "lon_maneuver")
@@ -106,7 +108,10 @@ def export_cslstm_mat(
             cells = tracks_cells(
                 _read(track_paths, ["ds_id", "vehicle_id", "frames", "x", "y", "split"], split)
             )
-            savemat(staged / name, {"traj": traj, "tracks": cells}, do_compression=False)
+            with (staged / name).open("wb") as handle:
+                savemat(handle, {"traj": traj, "tracks": cells}, do_compression=False)
+                handle.seek(0)
+                handle.write(MAT_HEADER)
             if on_split is not None:
                 on_split(split, traj.shape[0])
         publish_dir(staged, out_dir)
