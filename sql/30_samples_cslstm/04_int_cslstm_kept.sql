@@ -2,6 +2,7 @@
 -- one row per (ds_id, vehicle_id, frame).
 -- Kept: the track has more than $cslstm_history_rows rows, the frame of row
 -- $cslstm_history_rows (0-based) is <= t and the last frame is > t + $cslstm_last_frame_margin.
+-- Carries the row's lane and y, so that the grid reads kept rows without a join.
 -- task: cslstm
 -- parameters: $cslstm_history_rows, $cslstm_last_frame_margin
 with
@@ -15,6 +16,8 @@ rows_judged as (
         int_cslstm_rows.ds_id,
         int_cslstm_rows.vehicle_id,
         int_cslstm_rows.frame,
+        int_cslstm_rows.lane,
+        int_cslstm_rows.y,
         case
             when int_cslstm_rows.n_rows <= $cslstm_history_rows then 'track too short'
             when int_cslstm_rows.history_frame > int_cslstm_rows.frame then 'history too short'

@@ -41,13 +41,18 @@ rows_bucketed as (
 ),
 
 kept_rows as (
-    select rows_bucketed.*
-    from rows_bucketed
-    semi join int_cslstm_kept
-        on rows_bucketed.ds_id = int_cslstm_kept.ds_id
-        and rows_bucketed.vehicle_id = int_cslstm_kept.vehicle_id
-        and rows_bucketed.frame = int_cslstm_kept.frame
-        and int_cslstm_kept.is_kept
+    select
+        int_cslstm_kept.ds_id,
+        int_cslstm_kept.vehicle_id,
+        int_cslstm_kept.frame,
+        int_cslstm_kept.lane,
+        int_cslstm_kept.y,
+        floor(floor(int_cslstm_kept.y) / settings.bucket_ft)::integer as bucket,
+        -- a one-column key for the joins and groupings below (not part of the output)
+        row_number() over () as kept_key
+    from int_cslstm_kept
+    cross join settings
+    where int_cslstm_kept.is_kept
 ),
 
 offsets as (
@@ -68,9 +73,7 @@ probes as (
 
 neighbours as (
     select
-        probes.ds_id,
-        probes.vehicle_id,
-        probes.frame,
+        probes.kept_key,
         probes.lane_offset,
         others.vehicle_id as neighbour_id,
         others.y - probes.y as dy
@@ -84,9 +87,7 @@ neighbours as (
 
 cells as (
     select
-        neighbours.ds_id,
-        neighbours.vehicle_id,
-        neighbours.frame,
+        neighbours.kept_key,
         ((neighbours.lane_offset + 1) * settings.cells_per_lane + 1
         + round((neighbours.dy + settings.reach) / settings.cell_ft))::integer as cell,
         max(neighbours.neighbour_id) as neighbour_id
@@ -99,11 +100,10 @@ cells as (
 
 cell_lists as (
     select
-        cells.ds_id,
-        cells.vehicle_id,
-        cells.frame,
-        list(cells.cell order by cells.cell) as occupied_cells,
-        list(cells.neighbour_id order by cells.cell) as occupied_ids
+        cells.kept_key,
+        -- unordered: the grid looks cells up by position, so no sort is needed
+        list(cells.cell) as occupied_cells,
+        list(cells.neighbour_id) as occupied_ids
     from cells
     group by all
 ),
@@ -122,10 +122,7 @@ grids as (
         coalesce(len(cell_lists.occupied_cells), 0)::tinyint as n_occupied
     from kept_rows
     cross join settings
-    left join cell_lists
-        on kept_rows.ds_id = cell_lists.ds_id
-        and kept_rows.vehicle_id = cell_lists.vehicle_id
-        and kept_rows.frame = cell_lists.frame
+    left join cell_lists on kept_rows.kept_key = cell_lists.kept_key
 )
 
 select * from grids
