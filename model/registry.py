@@ -19,6 +19,7 @@ from model.typing import StrPath
 TASKS: dict[str, str] = {
     "stp": "model.stp.task:StpTask",
     "mtp": "model.mtp.task:MtpTask",
+    "cslstm": "model.cslstm.task:CslstmTask",
 }
 
 

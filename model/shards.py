@@ -31,6 +31,14 @@ def shard_files(root: StrPath) -> list[Path]:
     raise ModelError(f"{root}: no shards (expected {root / 'shards'}/part-NNNNN.parquet)")
 
 
+def track_files(root: StrPath) -> list[Path]:
+    """A build's tracks files in order, ``root/tracks/part-*.parquet`` (CS-LSTM builds)."""
+    files = sorted((Path(root) / "tracks").glob("part-*.parquet"))
+    if not files:
+        raise ModelError(f"{root}: no tracks (expected {Path(root) / 'tracks'}/part-NNNNN.parquet)")
+    return files
+
+
 def read_manifest(root: StrPath) -> dict[str, Any]:
     """The parsed ``manifest.json`` of a build folder, its schema version checked."""
     path = Path(root) / "manifest.json"

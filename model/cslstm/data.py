@@ -9,7 +9,6 @@ arrays: every history, future and neighbour is gathered from the flat tracks wit
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,15 +18,11 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from model.errors import ModelError
+from model.shards import check_task, read_manifest, shard_files, track_files
 from model.typing import StrPath
 
 SPLITS = ("train", "val", "test")
 _FRAME_BITS = 32  # key = track index << 32 | frame: sorted like the tracks
-
-
-def build_files(root: Path, manifest: dict, kind: str) -> list[Path]:
-    """The build's files of one kind ("shards" or "tracks") as its manifest lists them."""
-    return [root / entry["name"] for entry in manifest.get(kind, [])]
 
 
 def _read_split(paths: list[Path], columns: list[str], split: str) -> pa.Table:
@@ -74,12 +69,8 @@ class CslstmSplit:
 
     def __init__(self, root: StrPath, split: str) -> None:
         self.root = Path(root)
-        manifest_path = self.root / "manifest.json"
-        if not manifest_path.is_file():
-            raise ModelError(f"{self.root}: not an ngsim build (no manifest.json)")
-        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-        if manifest.get("task") != "cslstm":
-            raise ModelError(f"{self.root}: a {manifest.get('task')!r} build, not cslstm")
+        manifest = read_manifest(self.root)
+        check_task(self.root, manifest, "cslstm", "a build made with `--preset cslstm`")
         if split not in SPLITS:
             raise ModelError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
         params = manifest["params"]
@@ -88,8 +79,8 @@ class CslstmSplit:
         self.future_rows = int(params["future_frames"])  # t_f
         self.step_rows = int(params["history_step_frames"])  # d_s
         self.cells_per_lane = int(params["grid_cells"]) // 3
-        self._load_rows(build_files(self.root, manifest, "shards"))
-        self._load_tracks(build_files(self.root, manifest, "tracks"))
+        self._load_rows(shard_files(self.root))
+        self._load_tracks(track_files(self.root))
 
     def _load_rows(self, paths: list[Path]) -> None:
         columns = ["ds_id", "vehicle_id", "frame", "lat_maneuver", "lon_maneuver", "grid"]
