@@ -3,7 +3,7 @@
 # ratios and peak memory; inputs are synthesised once into bench-out/ and reused.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for bench in bench_synth.py bench_ingest.py bench_build.py bench_train.py bench_mtp_build.py; do
+for bench in bench_synth.py bench_ingest.py bench_build.py bench_train.py bench_mtp_build.py bench_cslstm.py; do
     echo "== $bench"
     python "benchmarks/$bench"
 done
