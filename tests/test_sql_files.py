@@ -15,13 +15,22 @@ INPUT_TABLES = {"tracks", "ingest_report"}
 _READS = re.compile(r"\b(?:from|join)\s+([a-z_][a-z0-9_]*)", re.IGNORECASE)
 _CTE = re.compile(r"^([a-z_][a-z0-9_]*) as \($", re.MULTILINE)
 _COMMENT = re.compile(r"--[^\n]*")
-LAYERS = ["staging", "intermediate", "samples_stp", "samples_mtp", "split", "marts"]
+LAYERS = [
+    "staging",
+    "intermediate",
+    "samples_stp",
+    "samples_mtp",
+    "samples_cslstm",
+    "split",
+    "marts",
+]
 
 
 def test_the_pipeline_has_its_layers_in_order() -> None:
     layers = [r.layer for r in RELATIONS]
     assert set(layers) <= set(LAYERS)
-    order = [layer for layer in dict.fromkeys(layers) if layer not in ("samples_mtp",)]
+    parallel = ("samples_mtp", "samples_cslstm")  # beside samples_stp, in name order
+    order = [layer for layer in dict.fromkeys(layers) if layer not in parallel]
     assert order == [layer for layer in LAYERS if layer in order]
     assert pipeline_relations("stp")[-1].name == "shard_samples"
 
