@@ -200,3 +200,16 @@ def test_native_loader_agrees_with_a_port_of_section_8(built, split: str) -> Non
         np.testing.assert_array_equal(batch.lon_enc[b], lon_enc)
     assert n_neighbours > len(rows)
     assert (batch.op_mask.sum(axis=1) < 25).any()  # short futures near track ends
+
+
+def test_the_same_input_gives_byte_identical_shards_tracks_and_mat_files(built, tmp_path) -> None:
+    out, manifest, _, mats = built
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    for seed, (location, name) in enumerate(RECORDINGS, start=21):
+        synthesize(raw / name, location=location, minutes=0.75, seed=seed)
+    again = build([raw], tmp_path / "again", params=CSLSTM_PRESET, progress=False).manifest
+    assert again["shards"] == manifest["shards"] and again["tracks"] == manifest["tracks"]
+    export_cslstm_mat(tmp_path / "again", tmp_path / "mats")
+    for name in MAT_FILES.values():
+        assert (tmp_path / "mats" / name).read_bytes() == (mats / name).read_bytes(), name
