@@ -38,5 +38,7 @@ def in_child(code: str) -> Measurement:
     )
     if proc.returncode:
         raise RuntimeError(f"benchmark child failed:\n{proc.stderr[-2000:]}")
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    # the last JSON line: DuckDB may draw its progress bar on stdout before it
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    result = json.loads(lines[-1])
     return Measurement(result["seconds"], result["peak_rss_mb"], result)
