@@ -33,7 +33,7 @@ SCAN = """
 import time, duckdb
 paths = {paths!r}
 started = time.perf_counter()
-con = duckdb.connect(config={{"enable_progress_bar": False}})
+con = duckdb.connect()
 rows = con.execute("select count(*) from read_csv($p)", {{"p": paths}}).fetchall()[0][0]
 _result = {{"seconds": time.perf_counter() - started, "rows": rows}}
 """
