@@ -39,6 +39,6 @@ def in_child(code: str) -> Measurement:
     if proc.returncode:
         raise RuntimeError(f"benchmark child failed:\n{proc.stderr[-2000:]}")
     # the last JSON line: DuckDB may draw its progress bar on stdout before it
-    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
-    result = json.loads(lines[-1])
+    lines = [line.strip() for line in proc.stdout.splitlines()]
+    result = json.loads(next(line for line in reversed(lines) if line.startswith("{")))
     return Measurement(result["seconds"], result["peak_rss_mb"], result)
