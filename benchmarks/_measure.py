@@ -38,7 +38,8 @@ def in_child(code: str) -> Measurement:
     )
     if proc.returncode:
         raise RuntimeError(f"benchmark child failed:\n{proc.stderr[-2000:]}")
-    # the last JSON line: DuckDB may draw its progress bar on stdout before it
-    lines = [line.strip() for line in proc.stdout.splitlines()]
-    result = json.loads(next(line for line in reversed(lines) if line.startswith("{")))
+    # the report is the last JSON object: DuckDB may draw its progress bar on stdout first,
+    # without a line break
+    tail = proc.stdout[proc.stdout.rindex('{"') :]
+    result = json.loads(tail.splitlines()[0])
     return Measurement(result["seconds"], result["peak_rss_mb"], result)
