@@ -35,6 +35,7 @@ def plot_cslstm_scenes(rows: CslstmBatch, predictions: dict[str, list[Tensor]], 
             ax.set_ylabel("y (ft), relative to the target at t")
     axes[0][0].legend(fontsize=7, loc="upper left")
     fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
