@@ -20,6 +20,10 @@ from ngsim_pipeline.progress import step_progress
 from ngsim_pipeline.shards import write_cslstm_tracks, write_shards
 
 INSPECT_DB_NAME = "inspect.duckdb"
+# A CS-LSTM build joins every kept row with its neighbours (about 8 M rows for the six
+# recordings): capped, DuckDB spills instead of growing past 8 GB, and without insertion
+# order (every cslstm relation that is read in order says `order by`) it is faster too.
+CSLSTM_DUCKDB_SETTINGS = {"memory_limit": "3GB", "preserve_insertion_order": False}
 _DUCKDB_MAGIC = b"DUCK"
 
 
@@ -127,6 +131,9 @@ def build(
     staged = partial_dir(out_dir)
     try:
         con = duckdb.connect(str(staged / INSPECT_DB_NAME))
+        if params.task == "cslstm":
+            for name, value in CSLSTM_DUCKDB_SETTINGS.items():
+                con.execute(f"set {name} = $value", {"value": value})
         try:
             input_files = load_input(
                 con, inputs, location=location, segment=segment, progress=progress
