@@ -46,5 +46,8 @@ def in_child(code: str) -> Measurement:
     )
     if proc.returncode:
         raise RuntimeError(f"benchmark child failed:\n{proc.stderr[-2000:]}")
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    # the report is the last JSON object: DuckDB may draw its progress bar on stdout first,
+    # without a line break
+    tail = proc.stdout[proc.stdout.rindex('{"') :]
+    result = json.loads(tail.splitlines()[0])
     return Measurement(result["seconds"], result["peak_rss_mb"], result)

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 rm -rf bench-out/goals
 for bench in bench_synth.py bench_ingest.py bench_build.py bench_train.py bench_mtp_build.py \
-    bench_mtp_train_memory.py; do
+    bench_mtp_train_memory.py bench_cslstm.py; do
     echo "== $bench"
     python "benchmarks/$bench"
 done

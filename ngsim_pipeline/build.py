@@ -24,10 +24,14 @@ from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifes
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
-from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.shards import write_cslstm_tracks, write_shards
 from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
+# A CS-LSTM build joins every kept row with its neighbours (about 8 M rows for the six
+# recordings): capped, DuckDB spills instead of growing past 8 GB, and without insertion
+# order (every cslstm relation that is read in order says `order by`) it is faster too.
+CSLSTM_DUCKDB_SETTINGS = {"memory_limit": "3GB", "preserve_insertion_order": False}
 _DUCKDB_MAGIC = b"DUCK"
 _SCRATCH = re.compile(r"ngsim-build-(?P<pid>\d+)-\w+")
 # DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it
@@ -253,7 +257,7 @@ def build(
     progress: bool = True,
     twin: str = "txt",
 ) -> BuildResult:
-    """Build the STP dataset of SPEC §2-§5 into `out_dir`, atomically.
+    """Build the task's dataset (STP, MTP or the CS-LSTM protocol) into `out_dir`, atomically.
 
     ``twin`` picks which of a zip's twins of each segment is read: ``txt`` (complete) or
     ``csv`` (cut at a spreadsheet's row limit in the US-101 zip: the paper's input).
@@ -279,6 +283,9 @@ def build(
     try:
         with tempfile.TemporaryDirectory(prefix=f"ngsim-build-{os.getpid()}-") as scratch:
             con = _pipeline_connection(Path(scratch))
+            if params.task == "cslstm":
+                for name, value in CSLSTM_DUCKDB_SETTINGS.items():
+                    con.execute(f"set {name} = $value", {"value": value})
             try:
                 with clock.phase("ingest"):
                     loaded = _load(
@@ -339,6 +346,7 @@ def _run_and_write(
 
         with clock.phase("shards"):
             shards = write_shards(con, staged, params, on_window=window_done)
+            tracks = write_cslstm_tracks(con, staged) if params.task == "cslstm" else []
         with clock.phase("manifest"):
             manifest = build_manifest(
                 con=con,
@@ -346,6 +354,7 @@ def _run_and_write(
                 inputs=input_files,
                 shards=shards,
                 package_version=__version__,
+                tracks=tracks,
             )
             write_manifest(manifest, staged)
         bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written; {INSPECT_DB_NAME}")

@@ -21,7 +21,12 @@ SHARDS_DIR = "shards"  # a build's shards: BUILD/shards/part-NNNNN.parquet
 SOURCE_RATE_HZ = 10  # NGSIM rows are 0.1 s apart
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
 N_TARGET_PLACES = 8  # MTP: the ego's slots 1-8 (docs/mtp.md)
-SORT_KEYS = {"stp": ("segment", "target_id", "frame"), "mtp": ("segment", "frame", "ego_id")}
+SORT_KEYS = {
+    "stp": ("segment", "target_id", "frame"),
+    "mtp": ("segment", "frame", "ego_id"),
+    "cslstm": ("ds_id", "vehicle_id", "frame"),
+}
+CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
 
 
 @dataclass(frozen=True)
@@ -139,9 +144,53 @@ def mtp_schema(params: BuildParams) -> pa.Schema:
     )
 
 
+def cslstm_schema(params: BuildParams) -> pa.Schema:
+    """The CS-LSTM shard schema: the `.mat` traj row of the protocol (§7) with its split."""
+    cells = 3 * params.cslstm_grid_cells_per_lane
+    return pa.schema(
+        [
+            _field("ds_id", pa.int8()),
+            _field("vehicle_id", pa.int32()),
+            _field("frame", pa.int32()),
+            _field("local_x", pa.float32()),
+            _field("local_y", pa.float32()),
+            _field("lane_id", pa.int8()),
+            _field("lat_maneuver", pa.int8()),
+            _field("lon_maneuver", pa.int8()),
+            _field("grid", _fixed(pa.int32(), cells)),
+            _field("split", pa.string()),
+        ]
+    )
+
+
+def cslstm_tracks_schema() -> pa.Schema:
+    """The CS-LSTM tracks files: one row per (split, ds_id, vehicle_id), rows in frame order."""
+    return pa.schema(
+        [
+            _field("split", pa.string()),
+            _field("ds_id", pa.int8()),
+            _field("vehicle_id", pa.int32()),
+            _field("frames", pa.list_(pa.field("item", pa.int32(), nullable=False))),
+            _field("x", pa.list_(pa.field("item", pa.float32(), nullable=False))),
+            _field("y", pa.list_(pa.field("item", pa.float32(), nullable=False))),
+        ]
+    )
+
+
+def build_files(build_dir: Path, manifest: dict, kind: str = "shards") -> list[Path]:
+    """The files of a build its manifest lists under `kind` ("shards", or "tracks"), in order."""
+    return [Path(build_dir) / entry["name"] for entry in manifest.get(kind, [])]
+
+
+def cslstm_tracks_dir(build_dir: Path) -> Path:
+    """Where a CS-LSTM build keeps its tracks files (the one place that says so)."""
+    return Path(build_dir) / CSLSTM_TRACKS_DIR
+
+
 def shard_schema(params: BuildParams) -> pa.Schema:
     """The shard schema of the task being built."""
-    return stp_schema(params) if params.task == "stp" else mtp_schema(params)
+    schemas = {"stp": stp_schema, "mtp": mtp_schema, "cslstm": cslstm_schema}
+    return schemas[params.task](params)
 
 
 def file_sha256(path: Path) -> str:
@@ -156,8 +205,10 @@ def file_sha256(path: Path) -> str:
 class _ShardSink:
     """Cuts a stream of tables into row groups and files whose bounds depend on rows only."""
 
-    def __init__(self, out_dir: Path, schema: pa.Schema, layout: ShardLayout) -> None:
-        self.out_dir, self.schema, self.layout = out_dir, schema, layout
+    def __init__(
+        self, out_dir: Path, schema: pa.Schema, layout: ShardLayout, folder: str = SHARDS_DIR
+    ) -> None:
+        self.out_dir, self.schema, self.layout, self.folder = out_dir, schema, layout, folder
         self.files: list[ShardFile] = []
         self._pending: list[pa.Table] = []
         self._pending_rows = 0
@@ -176,7 +227,7 @@ class _ShardSink:
         group, rest = merged.slice(0, rows), merged.slice(rows)
         self._pending, self._pending_rows = [rest], rest.num_rows
         if self._writer is None:
-            name = f"{SHARDS_DIR}/part-{len(self.files):05d}.parquet"
+            name = f"{self.folder}/part-{len(self.files):05d}.parquet"
             self._writer = pq.ParquetWriter(
                 self.out_dir / name, self.schema, compression=self.layout.compression
             )
@@ -228,6 +279,8 @@ def write_shards(
     """
     schema = shard_schema(params).with_metadata(shard_metadata(params))
     (out_dir / SHARDS_DIR).mkdir(exist_ok=True)
+    if params.task == "cslstm":
+        return _write_cslstm(con, out_dir, schema, layout)
     sink = _ShardSink(out_dir, schema, layout)
     columns = ", ".join(schema.names)
     if params.task == "stp":
@@ -247,4 +300,33 @@ def write_shards(
         sink.add(table.select(schema.names))
         if on_window is not None:
             on_window(done, len(windows))
+    return sink.close()
+
+
+def _stream(con: duckdb.DuckDBPyConnection, query: str, sink: _ShardSink, batch_rows: int) -> None:
+    """Feed a query's rows to a sink in record batches, never the whole result at once."""
+    reader = con.sql(query).to_arrow_reader(batch_rows)
+    for batch in reader:
+        sink.add(pa.Table.from_batches([batch]).select(sink.schema.names))
+
+
+def _write_cslstm(
+    con: duckdb.DuckDBPyConnection, out_dir: Path, schema: pa.Schema, layout: ShardLayout
+) -> list[ShardFile]:
+    """The kept rows of the protocol as shards, streamed in row groups."""
+    sink = _ShardSink(out_dir, schema, layout)
+    columns = ", ".join(schema.names)
+    _stream(con, f"select {columns} from cslstm_shard_samples", sink, layout.rows_per_row_group)
+    return sink.close()
+
+
+def write_cslstm_tracks(
+    con: duckdb.DuckDBPyConnection, out_dir: Path, *, layout: ShardLayout = ShardLayout()
+) -> list[ShardFile]:
+    """The splits' tracks of a CS-LSTM build as `tracks/part-NNNNN.parquet` (names relative)."""
+    cslstm_tracks_dir(out_dir).mkdir()
+    schema = cslstm_tracks_schema()
+    sink = _ShardSink(out_dir, schema, layout, folder=CSLSTM_TRACKS_DIR)
+    columns = ", ".join(schema.names)
+    _stream(con, f"select {columns} from cslstm_shard_tracks", sink, layout.rows_per_row_group)
     return sink.close()
