@@ -165,7 +165,7 @@ def test_export_refuses_a_build_of_another_task(tmp_path) -> None:
 
     fake = tmp_path / "stp"
     fake.mkdir()
-    write_manifest({"task": PAPER_PRESET.task}, fake)
+    write_manifest({"task": PAPER_PRESET.task, "params": PAPER_PRESET.as_dict()}, fake)
     with pytest.raises(NgsimError, match="preset cslstm"):
         export_cslstm_mat(fake, tmp_path / "out")
     assert not (tmp_path / "out").exists()
