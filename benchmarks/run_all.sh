@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every benchmark, one after the other (about 20 minutes on 2 cores). Each prints its
+# Every benchmark, one after the other (about 35 minutes on 2 cores). Each prints its
 # ratios and peak memory; inputs are synthesised once into bench-out/ and reused.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -93,7 +93,7 @@ def test_a_broken_stp_config_is_one_line(
     assert len(lines) == 1 and "config.json, line 2: not valid JSON" in lines[0], result.output
 
 
-def _scene_lines(paths: list[Path], figures: list) -> dict[str, tuple[str, object, str]]:
+def _scene_lines(figures: list) -> dict[str, tuple[str, object, str]]:
     """label -> (colour, linestyle, marker) of the legend entries of the scene figures."""
     from matplotlib.colors import to_hex
 
@@ -113,20 +113,7 @@ def _scene_lines(paths: list[Path], figures: list) -> dict[str, tuple[str, objec
 
 
 def _draw(monkeypatch: pytest.MonkeyPatch, runs: list[Path], out: Path) -> dict:
-    import matplotlib.figure
-
-    from model.plots import plot
-
-    figures = []
-    real = matplotlib.figure.Figure.savefig
-
-    def keep(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
-        figures.append(self)
-        return real(self, *args, **kwargs)
-
-    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
-    written = plot(runs, out, kinds=["scenes"], num_scenes=1)
-    return _scene_lines(written, figures)
+    return _scene_lines([_scene_figure(monkeypatch, runs, out, 1)])
 
 
 def test_one_colour_per_model_and_g_is_not_the_truth_colour(

@@ -83,4 +83,4 @@ def test_the_readme_user_model_trains(tmp_path: Path) -> None:
     assert steps == math.ceil(len(StpDataset(build, split="train")) / 32) >= 2
     state = namespace["optimizer"].state
     assert state and all(int(s["step"]) == steps for s in state.values())
-    assert math.isfinite(float(namespace["loss"]))
+    assert math.isfinite(float(namespace["loss"].detach()))
