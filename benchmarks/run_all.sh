@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every benchmark, one after the other (about 30 minutes on 2 cores). Each prints its
+# Every benchmark, one after the other (about 35 minutes on 2 cores). Each prints its
 # ratios and peak memory; inputs are synthesised once into bench-out/ and reused. The
 # speed goals of all of them are printed side by side at the end (benchmarks/_goals.py).
 set -euo pipefail
