@@ -7,15 +7,12 @@ from pathlib import Path
 from torch import Tensor
 
 from model.cslstm.data import CslstmBatch
+from model.plotstyle import TRUTH_COLOUR, line_style, pyplot, save_png
 
 
 def plot_cslstm_scenes(rows: CslstmBatch, predictions: dict[str, list[Tensor]], path: Path) -> Path:
     """One panel per row: neighbours' histories grey, the target's history, future, predictions."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     n = rows.hist.shape[0]
     fig, axes = plt.subplots(1, n, figsize=(2.2 * n, 6), squeeze=False)
     for k, ax in enumerate(axes[0]):
@@ -25,17 +22,16 @@ def plot_cslstm_scenes(rows: CslstmBatch, predictions: dict[str, list[Tensor]], 
         ax.plot(rows.hist[k, :, 0], rows.hist[k, :, 1], color="k", lw=1.5, label="history")
         present = rows.op_mask[k]
         fut = rows.fut[k][present]
-        ax.plot(fut[:, 0], fut[:, 1], color="tab:green", lw=1.5, label="future")
+        ax.plot(fut[:, 0], fut[:, 1], color=TRUTH_COLOUR, lw=1.5, label="future")
         for label, preds in predictions.items():
             pred = preds[k].numpy()[present]
-            ax.plot(pred[:, 0], pred[:, 1], lw=1, ls="--", label=label)
+            style = line_style(label.lower()) | {"markevery": 5, "markersize": 3}
+            ax.plot(pred[:, 0], pred[:, 1], lw=1, label=label, **style)
         ax.set_xlim(-20, 20)
         ax.set_xlabel("x (ft)")
         if k == 0:
             ax.set_ylabel("y (ft), relative to the target at t")
     axes[0][0].legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    fig.set_dpi(110)
+    return save_png(fig, path)
