@@ -29,9 +29,9 @@ from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
 # A CS-LSTM build joins every kept row with its neighbours (about 8 M rows for the six
-# recordings): capped, DuckDB spills instead of growing past 8 GB, and without insertion
-# order (every cslstm relation that is read in order says `order by`) it is faster too.
-CSLSTM_DUCKDB_SETTINGS = {"memory_limit": "3GB", "preserve_insertion_order": False}
+# recordings): without insertion order (every cslstm relation that is read in order says
+# `order by`) it is faster and smaller; the memory cap below keeps it from growing past 8 GB.
+CSLSTM_DUCKDB_SETTINGS = {"preserve_insertion_order": False}
 _DUCKDB_MAGIC = b"DUCK"
 _SCRATCH = re.compile(r"ngsim-build-(?P<pid>\d+)-\w+")
 # DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.explain import one_vehicle
 from ngsim_pipeline.inspect import open_build
 
 
@@ -60,16 +60,7 @@ def explain_cslstm_vehicle(
             " order by v.ds_id",
             {"vehicle_id": vehicle_id, "segment": segment},
         )
-        if found.height == 0:
-            where = f" in segment {segment}" if segment else ""
-            raise NgsimError(f"vehicle {vehicle_id} is not in the build{where}")
-        if found.height > 1:
-            segments = ", ".join(found["segment"].to_list())
-            raise NgsimError(
-                f"vehicle id {vehicle_id} exists in several recordings ({segments}); "
-                "choose one with --segment"
-            )
-        v = found.row(0, named=True)
+        v = one_vehicle(found, vehicle_id, segment)
         key = {"ds_id": v["ds_id"], "vehicle_id": vehicle_id}
         rows = built.sql(
             "select r.frame, r.n_rows, k.is_kept, k.drop_reason, l.lat_maneuver, l.lon_maneuver"

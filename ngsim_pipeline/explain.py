@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import polars as pl
 
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.inspect import Build, open_build
@@ -81,6 +84,20 @@ class VehicleExplanation:
         return self.first_failed is None
 
 
+def one_vehicle(rows: pl.DataFrame, vehicle_id: int, segment: str | None) -> dict[str, Any]:
+    """The one row (with a `segment` column) of a vehicle, or an error naming what is wrong."""
+    if rows.height == 0:
+        where = f" in segment {segment}" if segment else ""
+        raise NgsimError(f"vehicle {vehicle_id} is not in the build{where}")
+    if rows.height > 1:
+        segments = ", ".join(rows["segment"].to_list())
+        raise NgsimError(
+            f"vehicle id {vehicle_id} exists in several segments ({segments}); "
+            "choose one with --segment"
+        )
+    return rows.row(0, named=True)
+
+
 def _ft(value: float) -> str:
     return f"{value:,.1f} ft"
 
@@ -100,16 +117,7 @@ def explain_vehicle(
             " and ($segment is null or segment = $segment) order by segment",
             {"vehicle_id": vehicle_id, "segment": segment},
         )
-        if rows.height == 0:
-            where = f" in segment {segment}" if segment else ""
-            raise NgsimError(f"vehicle {vehicle_id} is not in the build{where}")
-        if rows.height > 1:
-            segments = ", ".join(rows["segment"].to_list())
-            raise NgsimError(
-                f"vehicle id {vehicle_id} exists in several segments ({segments}); "
-                "choose one with --segment"
-            )
-        v = rows.row(0, named=True)
+        v = one_vehicle(rows, vehicle_id, segment)
         window = params.lateral_window_frames
         has_lc = v["lc_frame"] is not None
         criteria = (
