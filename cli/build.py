@@ -246,7 +246,8 @@ def _print_profile(result) -> None:
     for column in ("relation", "rows", "seconds"):
         relations.add_column(column, justify="left" if column == "relation" else "right")
     for run in sorted(result.relation_runs, key=lambda r: -r.seconds):
-        relations.add_row(run.name, f"{run.rows:,}", f"{run.seconds:.2f}")
+        rows = "(view)" if run.rows is None else f"{run.rows:,}"
+        relations.add_row(run.name, rows, f"{run.seconds:.2f}")
     console.print(relations)
 
 

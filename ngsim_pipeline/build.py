@@ -28,7 +28,7 @@ from ngsim_pipeline.shards import write_cslstm_tracks, write_shards
 from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
-# A CS-LSTM build joins every kept row with its neighbours (about 8 M rows for the six
+# A CS-LSTM build windows over every row and sorts every kept row (about 8 M for the six
 # recordings): without insertion order (every cslstm relation that is read in order says
 # `order by`) it is faster and smaller; the memory cap below keeps it from growing past 8 GB.
 CSLSTM_DUCKDB_SETTINGS = {"preserve_insertion_order": False}
@@ -37,6 +37,9 @@ _SCRATCH = re.compile(r"ngsim-build-(?P<pid>\d+)-\w+")
 # DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it
 # the in-memory pipeline spills to a scratch folder. Keeps a build's peak under 4 GB.
 DUCKDB_MEMORY_LIMIT_MB = 3000
+# A CS-LSTM build of the six recordings holds 8 M rows in five relations; at 3 GB its grid
+# windows spill (about 8 s more), at 4.5 GB they do not, for a peak of about 4.6 GB.
+CSLSTM_DUCKDB_MEMORY_LIMIT_MB = 4500
 
 
 @dataclass(frozen=True)
@@ -72,22 +75,23 @@ class _PhaseClock:
             self.seconds.append((name, time.perf_counter() - started))
 
 
-def _memory_limit_mb() -> int:
-    """DUCKDB_MEMORY_LIMIT_MB, or 80 % of the physical memory if that is less."""
+def _memory_limit_mb(task: str = "stp") -> int:
+    """The task's DuckDB memory cap, or 80 % of the physical memory if that is less."""
+    cap = CSLSTM_DUCKDB_MEMORY_LIMIT_MB if task == "cslstm" else DUCKDB_MEMORY_LIMIT_MB
     try:
         physical_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2**20
     except (AttributeError, ValueError, OSError):
-        return DUCKDB_MEMORY_LIMIT_MB
-    return max(256, min(DUCKDB_MEMORY_LIMIT_MB, physical_mb * 8 // 10))
+        return cap
+    return max(256, min(cap, physical_mb * 8 // 10))
 
 
-def _pipeline_connection(scratch: Path) -> duckdb.DuckDBPyConnection:
+def _pipeline_connection(scratch: Path, task: str = "stp") -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB with explicit threads and memory limit, spilling to `scratch`."""
     return duckdb.connect(
         ":memory:",
         config={
             "threads": os.cpu_count() or 1,
-            "memory_limit": f"{_memory_limit_mb()}MB",
+            "memory_limit": f"{_memory_limit_mb(task)}MB",
             "temp_directory": str(scratch),
         },
     )
@@ -282,10 +286,7 @@ def build(
     remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
     try:
         with tempfile.TemporaryDirectory(prefix=f"ngsim-build-{os.getpid()}-") as scratch:
-            con = _pipeline_connection(Path(scratch))
-            if params.task == "cslstm":
-                for name, value in CSLSTM_DUCKDB_SETTINGS.items():
-                    con.execute(f"set {name} = $value", {"value": value})
+            con = _pipeline_connection(Path(scratch), params.task)
             try:
                 with clock.phase("ingest"):
                     loaded = _load(
@@ -297,6 +298,11 @@ def build(
                         twin=twin,
                         params=params,
                     )
+                # After ingest: its rowids must keep the input order (the conflict rule and
+                # the already-sorted fast path both read it).
+                if params.task == "cslstm":
+                    for name, value in CSLSTM_DUCKDB_SETTINGS.items():
+                        con.execute(f"set {name} = $value", {"value": value})
                 manifest, runs = _run_and_write(con, staged, params, loaded.inputs, progress, clock)
                 report = con.sql("select * from ingest_report order by segment").pl()
             finally:
@@ -334,7 +340,7 @@ def _run_and_write(
             bar.update(
                 task,
                 advance=1,
-                detail=f"{run.name}: {run.rows:,} rows in {run.seconds:.1f} s",
+                detail=f"{run.name}: {_rows_text(run.rows)} in {run.seconds:.1f} s",
             )
 
         with clock.phase("relations"):
@@ -362,6 +368,10 @@ def _run_and_write(
             write_inspect_db(con, staged / INSPECT_DB_NAME, params.task)
         bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written")
     return manifest, runs
+
+
+def _rows_text(rows: int | None) -> str:
+    return "a view" if rows is None else f"{rows:,} rows"
 
 
 def _fsync_tree(folder: Path) -> None:

@@ -27,6 +27,8 @@ CSLSTM_SEGMENTS = (
     "i-80/0500pm-0515pm",
     "i-80/0515pm-0530pm",
 )
+# The shard mart counts a grid's occupied cells in a 64-bit mask (bits 1..62).
+CSLSTM_MAX_GRID_CELLS = 62
 _TUPLE_FIELDS = ("combined_locations", "cslstm_segments", "cslstm_lane_cap_locations")
 
 
@@ -250,6 +252,11 @@ def params_problems(params: BuildParams) -> list[str]:
         problems.append("need 0 < cslstm_train_upto <= cslstm_val_upto <= 1")
     if p.cslstm_grid_cell_ft <= 0 or p.cslstm_grid_reach_ft <= 0:
         problems.append("cslstm_grid_cell_ft and cslstm_grid_reach_ft must be > 0")
+    elif 3 * p.cslstm_grid_cells_per_lane > CSLSTM_MAX_GRID_CELLS:
+        problems.append(
+            f"cslstm_grid_reach_ft / cslstm_grid_cell_ft give {3 * p.cslstm_grid_cells_per_lane}"
+            f" grid cells; at most {CSLSTM_MAX_GRID_CELLS} are supported (the protocol's is 39)"
+        )
     return problems
 
 

@@ -15,10 +15,14 @@ from ngsim_pipeline.sql_files import SqlRelation, pipeline_relations
 
 @dataclass(frozen=True)
 class RelationRun:
-    """What running one relation produced: its row count and the time it took."""
+    """What running one relation produced: its row count and the time it took.
+
+    A view's rows are not counted (None): counting would compute it once more than the
+    shard writer, which reads it once.
+    """
 
     name: str
-    rows: int
+    rows: int | None
     seconds: float
 
 
@@ -48,8 +52,10 @@ def run_relation(
         )
     except duckdb.Error as exc:
         raise NgsimError(f"sql/{relation.layer}/{relation.path.name} failed: {exc}") from exc
-    ((rows,),) = con.execute(f"select count(*) from {relation.name}").fetchall()
-    return RelationRun(relation.name, int(rows), time.perf_counter() - started)
+    rows = None
+    if not relation.is_view:
+        ((rows,),) = con.execute(f"select count(*) from {relation.name}").fetchall()
+    return RelationRun(relation.name, rows, time.perf_counter() - started)
 
 
 def materialised_relations(task: str) -> list[SqlRelation]:

@@ -27,6 +27,10 @@ SORT_KEYS = {
     "cslstm": ("ds_id", "vehicle_id", "frame"),
 }
 CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
+# Parquet dictionary-encodes every column unless told otherwise. The CS-LSTM files keep it
+# for the split only: their mostly-zero grid ids and float lists come out a third smaller
+# and twice as fast to write plain. (STP and MTP keep the default: their bytes stay put.)
+CSLSTM_DICTIONARY_COLUMNS = ("split",)
 
 
 @dataclass(frozen=True)
@@ -206,9 +210,15 @@ class _ShardSink:
     """Cuts a stream of tables into row groups and files whose bounds depend on rows only."""
 
     def __init__(
-        self, out_dir: Path, schema: pa.Schema, layout: ShardLayout, folder: str = SHARDS_DIR
+        self,
+        out_dir: Path,
+        schema: pa.Schema,
+        layout: ShardLayout,
+        folder: str = SHARDS_DIR,
+        dictionary: bool | tuple[str, ...] = True,
     ) -> None:
         self.out_dir, self.schema, self.layout, self.folder = out_dir, schema, layout, folder
+        self.dictionary = dictionary  # Parquet's use_dictionary: True, or the columns to encode
         self.files: list[ShardFile] = []
         self._pending: list[pa.Table] = []
         self._pending_rows = 0
@@ -229,7 +239,12 @@ class _ShardSink:
         if self._writer is None:
             name = f"{self.folder}/part-{len(self.files):05d}.parquet"
             self._writer = pq.ParquetWriter(
-                self.out_dir / name, self.schema, compression=self.layout.compression
+                self.out_dir / name,
+                self.schema,
+                compression=self.layout.compression,
+                use_dictionary=self.dictionary
+                if isinstance(self.dictionary, bool)
+                else list(self.dictionary),
             )
             self.files.append(ShardFile(name, 0, ""))
         self._writer.write_table(group, row_group_size=self.layout.rows_per_row_group)
@@ -314,7 +329,7 @@ def _write_cslstm(
     con: duckdb.DuckDBPyConnection, out_dir: Path, schema: pa.Schema, layout: ShardLayout
 ) -> list[ShardFile]:
     """The kept rows of the protocol as shards, streamed in row groups."""
-    sink = _ShardSink(out_dir, schema, layout)
+    sink = _ShardSink(out_dir, schema, layout, dictionary=CSLSTM_DICTIONARY_COLUMNS)
     columns = ", ".join(schema.names)
     _stream(con, f"select {columns} from cslstm_shard_samples", sink, layout.rows_per_row_group)
     return sink.close()
@@ -326,7 +341,9 @@ def write_cslstm_tracks(
     """The splits' tracks of a CS-LSTM build as `tracks/part-NNNNN.parquet` (names relative)."""
     cslstm_tracks_dir(out_dir).mkdir()
     schema = cslstm_tracks_schema()
-    sink = _ShardSink(out_dir, schema, layout, folder=CSLSTM_TRACKS_DIR)
+    sink = _ShardSink(
+        out_dir, schema, layout, folder=CSLSTM_TRACKS_DIR, dictionary=CSLSTM_DICTIONARY_COLUMNS
+    )
     columns = ", ".join(schema.names)
     _stream(con, f"select {columns} from cslstm_shard_tracks", sink, layout.rows_per_row_group)
     return sink.close()

@@ -145,6 +145,30 @@ CASES.append(
     )
 )
 
+# --- a crowded lane, and lanes two over ---------------------------------------------------------
+# ego 111 lane 3 y 500; in lane 3, vehicle 111 + k at y = 500 + 7.5 k for k = -11 .. 11 (k != 0):
+# (dy + 90) / 15 = 6 + k / 2, half away -> ceil((12 + k) / 2): k = -11 and -10 share offset 1,
+# -9 and -8 offset 2, ... (the larger k, the larger id, wins), -1 alone offset 6, 1 and 2
+# offset 7, ..., 9 and 10 offset 11, 11 alone offset 12; own-lane cells are 14 + offset.
+# 130 lane 5 and 131 lane 1, both at y 500, are two lanes over: in no cell of the ego's.
+CROWDED = {14 + (12 + k + 1) // 2: 111 + k for k in range(-11, 12) if k != 0}
+CASES.append(
+    Case(
+        "crowded_lane_and_two_lanes_over",
+        table(
+            rows(US, 111, 500.0, 3),
+            *(rows(US, 111 + k, 500.0 + 7.5 * k, 3) for k in range(-11, 12) if k != 0),
+            rows(US, 130, 500.0, 5),
+            rows(US, 131, 500.0, 1),
+        ),
+        grid={
+            (US, 111, 150): {15: 101, 16: 103, 17: 105, 18: 107, 19: 109, 20: 110}
+            | {21: 113, 22: 115, 23: 117, 24: 119, 25: 121, 26: 122},
+        },
+    )
+)
+assert CASES[-1].grid[(US, 111, 150)] == CROWDED  # the worked-out cells agree with the rule
+
 # --- lateral labels: track ends, a change and a change back -----------------------------------
 # 41: lane 3 for rows 0-4, lane 2 after. Row 30 (frame 130): ub = 70 (lane 2), lb = 0 (lane 3):
 #     not 3 (2 > 2 no, 2 > 3 no); lane[i] 2 < lane[lb] 3 -> 2 (left). Row 45: lb = 5 -> 1.

@@ -370,6 +370,13 @@ FAULTS: tuple[Fault, ...] = (
         r"invalid parameter: history_frames must be >= 1, got -30",
     ),
     Fault(
+        "cslstm grid of 63 cells",
+        ("build",),
+        _params("--preset", "cslstm", "--set", "cslstm_grid_cell_ft=9"),
+        r"invalid parameter: cslstm_grid_reach_ft / cslstm_grid_cell_ft give 63 grid cells;"
+        r" at most 62 are supported",
+    ),
+    Fault(
         "val-size inf",
         ("build",),
         _params("--val-size", "inf"),

@@ -12,8 +12,9 @@ import pytest
 from model.cslstm.data import CslstmSplit
 from ngsim_pipeline.build import build
 from ngsim_pipeline.columns import TRACKS_TYPES
+from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import CSLSTM_PRESET
-from tests.cslstm_cases import CASE_BY_NAME, CASES, Case
+from tests.cslstm_cases import CASE_BY_NAME, CASES, US, Case, rows, table
 from tests.pipeline_harness import run_sql_pipeline
 from tests.reference.cslstm_reference import (
     DS_IDS,
@@ -44,7 +45,7 @@ def _sql(name: str) -> dict:
     out = {
         "grid": {
             (seg[d], v, f): g
-            for d, v, f, g in q("select ds_id, vehicle_id, frame, grid from int_cslstm_grid")
+            for d, v, f, g in q("select ds_id, vehicle_id, frame, grid from cslstm_shard_samples")
         },
         "labels": {
             (seg[d], v, f): (lat, lon)
@@ -182,3 +183,10 @@ def test_neighbour_in_another_split_is_dropped_by_the_loader(tmp_path) -> None:
     val = CslstmSplit(out, "val")
     at = int(np.flatnonzero((val.vehicle_id == 8) & (val.frame == 150))[0])
     assert val.grid[at, 4] == 7 and not val.batch(np.array([at])).nbrs_mask[0].any()
+
+
+def test_a_build_whose_y_span_the_lane_key_cannot_hold_fails_with_a_clear_error() -> None:
+    """The grid orders rows by lane * 1,000,000 ft + y; a wider span of y is refused, not wrong."""
+    tracks = table(rows(US, 1, 10.0, 3), rows(US, 2, 2_000_000.0, 3))
+    with pytest.raises(NgsimError, match="int_cslstm_grid.*local_y spans more than 1,000,000 ft"):
+        run_sql_pipeline(tracks, CSLSTM_PRESET)

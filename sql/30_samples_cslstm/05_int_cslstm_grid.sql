@@ -1,20 +1,20 @@
--- int_cslstm_grid: the 39 neighbour cells of every kept row (protocol §4).
+-- int_cslstm_grid: the occupied cells of the 39-cell neighbour grid of every kept row
+-- (protocol §4), as two lists in ascending cell order: occupied_cells (1-39) and
+-- occupied_ids (the vehicle in each), and the grid's size n_cells; the shard mart spreads
+-- them into the n_cells cells (0 = empty), so no table holds the mostly empty grid.
 -- one row per kept (ds_id, vehicle_id, frame).
 -- For the row of v at t in lane L at y0, every other row of the recording at t in lane
 -- L - 1, L, L + 1 with dy = y - y0 (FLOAT) and |dy| < $cslstm_grid_reach_ft (and dy <> 0 in
 -- lane L) falls in cell lane_base + round((dy + reach) / $cslstm_grid_cell_ft), lane_base
 -- 1, 1 + cells_per_lane, 1 + 2 * cells_per_lane; round is half away from zero on the FLOAT
 -- quotient (DuckDB's round(FLOAT) is). Several vehicles in a cell: the largest id wins.
--- Candidates are found by an equality join on (ds_id, frame, lane, y bucket) with buckets
--- of width floor(reach) + 2 ft of floor(y): a neighbour within the reach is in the bucket
--- of v or in one beside it; the exact float test is applied afterwards.
+-- Candidates come from three windows over the rows of one frame, ordered by a lane key
+-- (lane * 1,000,000 ft + y): the rows of one lane within the reach plus a 1 ft margin. The
+-- exact FLOAT test is applied to them afterwards (the margin only covers the key's double
+-- rounding). No pair table and no grouping: the windows share one sort.
 -- task: cslstm
 -- parameters: $cslstm_grid_reach_ft, $cslstm_grid_cell_ft
 with
-
-int_cslstm_rows as (
-    select * from int_cslstm_rows
-),
 
 int_cslstm_kept as (
     select * from int_cslstm_kept
@@ -24,105 +24,140 @@ settings as (
     select
         $cslstm_grid_reach_ft::float as reach,
         $cslstm_grid_cell_ft::float as cell_ft,
-        (round(2 * $cslstm_grid_reach_ft / $cslstm_grid_cell_ft) + 1)::integer as cells_per_lane,
-        (floor($cslstm_grid_reach_ft) + 2)::double as bucket_ft
+        (round(2 * $cslstm_grid_reach_ft / $cslstm_grid_cell_ft) + 1)::integer as cells_per_lane
 ),
 
-rows_bucketed as (
+-- Lanes lie 1,000,000 ft apart on the lane key (the window bounds below say so too):
+-- further than any recording is long, so that a window never reaches two lanes over.
+lane_key as (
     select
-        int_cslstm_rows.ds_id,
-        int_cslstm_rows.vehicle_id,
-        int_cslstm_rows.frame,
-        int_cslstm_rows.lane,
-        int_cslstm_rows.y,
-        floor(floor(int_cslstm_rows.y) / settings.bucket_ft)::integer as bucket
-    from int_cslstm_rows
-    cross join settings
+        case
+            when coalesce(max(int_cslstm_kept.y) - min(int_cslstm_kept.y), 0)
+                + 2 * ($cslstm_grid_reach_ft + 1) < 1000000
+                then 1000000.0
+            else error(
+                'int_cslstm_grid: local_y spans more than 1,000,000 ft less twice'
+                || ' cslstm_grid_reach_ft + 1 in one build; the lane key cannot hold it'
+            )
+        end as lane_spacing
+    from int_cslstm_kept
 ),
 
-kept_rows as (
+rows_keyed as (
     select
         int_cslstm_kept.ds_id,
         int_cslstm_kept.vehicle_id,
         int_cslstm_kept.frame,
-        int_cslstm_kept.lane,
         int_cslstm_kept.y,
-        floor(floor(int_cslstm_kept.y) / settings.bucket_ft)::integer as bucket,
-        -- a one-column key for the joins and groupings below (not part of the output)
-        row_number() over () as kept_key
+        int_cslstm_kept.is_kept,
+        int_cslstm_kept.lane * lane_key.lane_spacing + int_cslstm_kept.y as lane_key
     from int_cslstm_kept
+    cross join lane_key
+),
+
+candidates as (
+    select
+        rows_keyed.ds_id,
+        rows_keyed.vehicle_id,
+        rows_keyed.frame,
+        rows_keyed.y,
+        rows_keyed.is_kept,
+        list(rows_keyed.vehicle_id) over left_lane as left_ids,
+        list(rows_keyed.y) over left_lane as left_ys,
+        list(rows_keyed.vehicle_id) over own_lane as own_ids,
+        list(rows_keyed.y) over own_lane as own_ys,
+        list(rows_keyed.vehicle_id) over right_lane as right_ids,
+        list(rows_keyed.y) over right_lane as right_ys
+    from rows_keyed
+    window
+        left_lane as (
+            partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
+            range between (1000000 + $cslstm_grid_reach_ft + 1) preceding
+            and (1000000 - $cslstm_grid_reach_ft - 1) preceding
+        ),
+        own_lane as (
+            partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
+            range between ($cslstm_grid_reach_ft + 1) preceding
+            and ($cslstm_grid_reach_ft + 1) following
+        ),
+        right_lane as (
+            partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
+            range between (1000000 - $cslstm_grid_reach_ft - 1) following
+            and (1000000 + $cslstm_grid_reach_ft + 1) following
+        )
+),
+
+-- Every neighbour in the reach as one number, cell * 2^32 + (2^31 - 1 - id): sorted
+-- ascending, cells come in order and within a cell the largest id first.
+cell_codes as (
+    select
+        candidates.ds_id,
+        candidates.vehicle_id,
+        candidates.frame,
+        list_sort(list_filter(
+            list_concat(
+                list_transform(
+                    candidates.left_ys,
+                    lambda other_y, i: case
+                        when abs(other_y - candidates.y) < settings.reach
+                            then (1 + round(
+                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                            ))::bigint * 4294967296 + (2147483647 - candidates.left_ids[i])
+                    end
+                ),
+                list_transform(
+                    candidates.own_ys,
+                    lambda other_y, i: case
+                        when abs(other_y - candidates.y) < settings.reach
+                            and other_y - candidates.y <> 0
+                            then (1 + settings.cells_per_lane + round(
+                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                            ))::bigint * 4294967296 + (2147483647 - candidates.own_ids[i])
+                    end
+                ),
+                list_transform(
+                    candidates.right_ys,
+                    lambda other_y, i: case
+                        when abs(other_y - candidates.y) < settings.reach
+                            then (1 + 2 * settings.cells_per_lane + round(
+                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                            ))::bigint * 4294967296 + (2147483647 - candidates.right_ids[i])
+                    end
+                )
+            ),
+            lambda code: code is not null
+        )) as codes
+    from candidates
     cross join settings
-    where int_cslstm_kept.is_kept
+    where candidates.is_kept
 ),
 
-offsets as (
-    select lane_offsets.lane_offset, bucket_offsets.bucket_offset
-    from (select unnest([-1, 0, 1]) as lane_offset) as lane_offsets
-    cross join (select unnest([-1, 0, 1]) as bucket_offset) as bucket_offsets
-),
-
-probes as (
+winners as (
     select
-        kept_rows.*,
-        offsets.lane_offset,
-        kept_rows.lane + offsets.lane_offset as probe_lane,
-        kept_rows.bucket + offsets.bucket_offset as probe_bucket
-    from kept_rows
-    cross join offsets
-),
-
-neighbours as (
-    select
-        probes.kept_key,
-        probes.lane_offset,
-        others.vehicle_id as neighbour_id,
-        others.y - probes.y as dy
-    from probes
-    inner join rows_bucketed as others
-        on probes.ds_id = others.ds_id
-        and probes.frame = others.frame
-        and probes.probe_lane = others.lane
-        and probes.probe_bucket = others.bucket
-),
-
-cells as (
-    select
-        neighbours.kept_key,
-        ((neighbours.lane_offset + 1) * settings.cells_per_lane + 1
-        + round((neighbours.dy + settings.reach) / settings.cell_ft))::integer as cell,
-        max(neighbours.neighbour_id) as neighbour_id
-    from neighbours
-    cross join settings
-    where abs(neighbours.dy) < settings.reach
-        and (neighbours.lane_offset <> 0 or neighbours.dy <> 0)
-    group by all
-),
-
-cell_lists as (
-    select
-        cells.kept_key,
-        -- unordered: the grid looks cells up by position, so no sort is needed
-        list(cells.cell) as occupied_cells,
-        list(cells.neighbour_id) as occupied_ids
-    from cells
-    group by all
+        cell_codes.ds_id,
+        cell_codes.vehicle_id,
+        cell_codes.frame,
+        -- the first code of each cell: its largest id
+        list_filter(
+            cell_codes.codes,
+            lambda code, i: i = 1 or code // 4294967296 <> cell_codes.codes[i - 1] // 4294967296
+        ) as codes
+    from cell_codes
 ),
 
 grids as (
     select
-        kept_rows.ds_id,
-        kept_rows.vehicle_id,
-        kept_rows.frame,
-        list_transform(
-            range(1, 3 * settings.cells_per_lane + 1),
-            lambda c: coalesce(
-                cell_lists.occupied_ids[list_position(cell_lists.occupied_cells, c)], 0
-            )::integer
-        ) as grid,
-        coalesce(len(cell_lists.occupied_cells), 0)::tinyint as n_occupied
-    from kept_rows
+        winners.ds_id,
+        winners.vehicle_id,
+        winners.frame,
+        list_transform(winners.codes, lambda code: (code // 4294967296)::integer)
+            as occupied_cells,
+        list_transform(winners.codes, lambda code: (2147483647 - code % 4294967296)::integer)
+            as occupied_ids,
+        len(winners.codes)::tinyint as n_occupied,
+        3 * settings.cells_per_lane as n_cells
+    from winners
     cross join settings
-    left join cell_lists on kept_rows.kept_key = cell_lists.kept_key
 )
 
 select * from grids
