@@ -16,6 +16,7 @@ import argparse
 import shutil
 from pathlib import Path
 
+from _goals import GoalRow, load_average, save_rows
 from _measure import in_child
 
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
@@ -79,6 +80,9 @@ _result = {{"seconds": 0.0, "native": native, "port": ported}}
 """
 
 
+GOAL_BUILD_S, GOAL_BUILD_PEAK_MB, GOAL_EXPORT_S = 60.0, 6144.0, 30.0  # issue 10, point 6
+
+
 def make_inputs(workdir: Path, minutes: float) -> list[str]:
     """The six recordings as per-segment CSVs named as NGSIM names them (cached)."""
     raw = workdir / f"raw-{minutes:g}min"
@@ -122,16 +126,43 @@ def main() -> None:
     print(
         f"{'build --preset cslstm':22s}{built.seconds:>10.2f}"
         f"{built.seconds / scan.seconds:>10.2f}{built.peak_rss_mb:>10,.0f}"
-        "   (goal < 60 s, < 6144 MB)"
+        f"   (goal < {GOAL_BUILD_S:g} s, < {GOAL_BUILD_PEAK_MB:g} MB)"
     )
     print(
         f"{'export cslstm-mat':22s}{exported.seconds:>10.2f}"
-        f"{exported.seconds / scan.seconds:>10.2f}{exported.peak_rss_mb:>10,.0f}   (goal < 30 s)"
+        f"{exported.seconds / scan.seconds:>10.2f}{exported.peak_rss_mb:>10,.0f}"
+        f"   (goal < {GOAL_EXPORT_S:g} s)"
     )
     print()
     print(
         f"loader: native {native:,.0f} samples/s, per-row port {port:,.0f} samples/s,"
         f" ratio {native / port:.1f}x   (goal >= 20x)"
+    )
+    print()
+    rows_m = scan.result["rows"] / 1e6
+    save_rows(
+        "cslstm",
+        [
+            GoalRow(
+                benchmark="cslstm build",
+                case=f"6 recordings ({rows_m:.2f} M rows) vs parse",
+                floor_s=scan.seconds,
+                measured_s=built.seconds,
+                peak_mb=built.peak_rss_mb,
+                goal=f"< {GOAL_BUILD_S:g} s, < {GOAL_BUILD_PEAK_MB:g} MB",
+                met=built.seconds < GOAL_BUILD_S and built.peak_rss_mb < GOAL_BUILD_PEAK_MB,
+            ),
+            GoalRow(
+                benchmark="cslstm export",
+                case="cslstm-mat, three .mat files",
+                floor_s=scan.seconds,
+                measured_s=exported.seconds,
+                peak_mb=exported.peak_rss_mb,
+                goal=f"< {GOAL_EXPORT_S:g} s",
+                met=exported.seconds < GOAL_EXPORT_S,
+            ),
+        ],
+        load_average(),
     )
 
 
