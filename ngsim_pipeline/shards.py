@@ -13,6 +13,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.mtp_arrays import (
+    N_TARGET_PLACES,
+    load_track_arrays,
+    mtp_nodes,
+    window_table,
+)
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.pipeline import bind_values, streamed_relation
 
@@ -20,7 +26,6 @@ SCHEMA_VERSION = 1  # of the shard columns and the manifest (SPEC §5)
 SHARDS_DIR = "shards"  # a build's shards: BUILD/shards/part-NNNNN.parquet
 SOURCE_RATE_HZ = 10  # NGSIM rows are 0.1 s apart
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
-N_TARGET_PLACES = 8  # MTP: the ego's slots 1-8 (docs/mtp.md)
 SORT_KEYS = {
     "stp": ("segment", "target_id", "frame"),
     "mtp": ("segment", "frame", "ego_id"),
@@ -115,11 +120,6 @@ def stp_schema(params: BuildParams) -> pa.Schema:
             _field("n_neighbours", pa.int8()),
         ]
     )
-
-
-def mtp_nodes(params: BuildParams) -> int:
-    """Node places of an MTP sample: the ego, eight target places, the surrounding places."""
-    return 1 + N_TARGET_PLACES + params.mtp_max_surrounding
 
 
 def mtp_schema(params: BuildParams) -> pa.Schema:
@@ -304,6 +304,7 @@ def write_shards(
         return sink.close()
     relation = streamed_relation(params.task)
     assert relation is not None
+    tracks = load_track_arrays(con)
     windows = list(_mtp_windows(con, layout.frames_per_window))
     for done, (segment, start, stop) in enumerate(windows, start=1):
         values = bind_values(
@@ -311,8 +312,8 @@ def write_shards(
             params,
             {"stream_segment": segment, "frame_from": start, "frame_to": stop},
         )
-        table = con.sql(relation.text, params=values).to_arrow_table()
-        sink.add(table.select(schema.names))
+        nodes = con.sql(relation.text, params=values).to_arrow_table()
+        sink.add(window_table(nodes, tracks, params, schema))
         if on_window is not None:
             on_window(done, len(windows))
     return sink.close()

@@ -1,0 +1,87 @@
+-- mtp_shard_nodes: the present nodes of the MTP samples of segment $stream_segment
+-- with $frame_from <= frame < $frame_to, each with its row in int_mtp_track_rows
+-- (docs/mtp.md, Arrays), from which the shard writer gathers the sample's arrays.
+-- one row per (segment, ego_id, frame, node); rows ordered by (frame, ego_id, node),
+-- so a sample's rows are consecutive and begin with its ego (node 0).
+-- Streamed: the writer runs this file once per window of frames and writes each
+-- window's samples straight to Parquet, so the paper's 667 k samples never sit in memory.
+-- The writer takes a node's history from the rows track_row - $history_frames ..
+-- track_row (every $history_step_frames-th), a target's future from the rows
+-- track_row + $future_step_frames .. track_row + $future_frames (int_mtp_track_rows
+-- says why rows are frames), positions relative to the ego at t subtracted in DOUBLE
+-- and cast to FLOAT once; and each centre's slots (the ego's and every target's
+-- slot_1 .. slot_8 at t) as the node holding that vehicle in the sample, -1 if none.
+-- task: mtp
+-- streamed: stream_segment, frame_from, frame_to
+-- parameters: $stream_segment, $frame_from, $frame_to
+with
+
+int_mtp_samples as not materialized (
+    select * from int_mtp_samples
+),
+
+int_mtp_nodes as not materialized (
+    select * from int_mtp_nodes
+),
+
+int_mtp_track_rows as not materialized (
+    select * from int_mtp_track_rows
+),
+
+window_samples as (
+    select int_mtp_samples.*
+    from int_mtp_samples
+    where int_mtp_samples.segment = $stream_segment
+        and int_mtp_samples.frame >= $frame_from
+        and int_mtp_samples.frame < $frame_to
+),
+
+window_nodes as (
+    select int_mtp_nodes.*
+    from int_mtp_nodes
+    where int_mtp_nodes.segment = $stream_segment
+        and int_mtp_nodes.frame >= $frame_from
+        and int_mtp_nodes.frame < $frame_to
+),
+
+window_track_rows as (
+    select
+        int_mtp_track_rows.vehicle_id,
+        int_mtp_track_rows.frame,
+        int_mtp_track_rows.track_row
+    from int_mtp_track_rows
+    where int_mtp_track_rows.segment = $stream_segment
+        and int_mtp_track_rows.frame >= $frame_from
+        and int_mtp_track_rows.frame < $frame_to
+),
+
+shard_nodes as (
+    select
+        ---------- the sample
+        window_samples.segment,
+        window_samples.ego_id,
+        window_samples.frame,
+        window_samples.split,
+        window_samples.origin_x,
+        window_samples.origin_y,
+        window_samples.n_targets::tinyint as n_targets,
+        window_samples.n_surrounding::tinyint as n_surrounding,
+        window_samples.surrounding_dropped::smallint as surrounding_dropped,
+        ---------- the node
+        window_nodes.node,
+        window_nodes.vehicle_id,
+        case window_nodes.role
+            when 'ego' then 0 when 'target' then 1 when 'surrounding' then 2
+        end::tinyint as node_role,
+        window_track_rows.track_row
+    from window_nodes
+    inner join window_samples
+        on window_nodes.ego_id = window_samples.ego_id
+        and window_nodes.frame = window_samples.frame
+    inner join window_track_rows
+        on window_nodes.vehicle_id = window_track_rows.vehicle_id
+        and window_nodes.frame = window_track_rows.frame
+)
+
+select * from shard_nodes
+order by shard_nodes.frame, shard_nodes.ego_id, shard_nodes.node
