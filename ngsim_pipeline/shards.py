@@ -21,11 +21,17 @@ from ngsim_pipeline.mtp_arrays import (
 )
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.pipeline import bind_values, streamed_relation
+from ngsim_pipeline.stp_arrays import (
+    N_SLOTS,
+    SLOT_COLUMNS,
+    load_positions,
+    sample_blocks,
+    sample_table,
+)
 
 SCHEMA_VERSION = 1  # of the shard columns and the manifest (SPEC §5)
 SHARDS_DIR = "shards"  # a build's shards: BUILD/shards/part-NNNNN.parquet
 SOURCE_RATE_HZ = 10  # NGSIM rows are 0.1 s apart
-N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
 SORT_KEYS = {
     "stp": ("segment", "target_id", "frame"),
     "mtp": ("segment", "frame", "ego_id"),
@@ -288,20 +294,17 @@ def write_shards(
 ) -> list[ShardFile]:
     """Write `shards/part-NNNNN.parquet` files of the task's samples, rows in shard order.
 
-    Every file carries :func:`shard_metadata`. STP reads the materialised `shard_samples`;
-    MTP runs the streamed relation window by window (`on_window(done, total)` reports
-    progress), so memory stays bounded.
+    Every file carries :func:`shard_metadata`. STP gathers the arrays of the materialised
+    `shard_samples` a row group of samples at a time; MTP runs the streamed relation window
+    by window (`on_window(done, total)` reports progress of either), so memory stays bounded.
     """
     schema = shard_schema(params).with_metadata(shard_metadata(params))
     (out_dir / SHARDS_DIR).mkdir(exist_ok=True)
     if params.task == "cslstm":
         return _write_cslstm(con, out_dir, schema, layout)
     sink = _ShardSink(out_dir, schema, layout)
-    columns = ", ".join(schema.names)
     if params.task == "stp":
-        order = ", ".join(SORT_KEYS["stp"])
-        sink.add(con.sql(f"select {columns} from shard_samples order by {order}").to_arrow_table())
-        return sink.close()
+        return _write_stp(con, sink, params, layout, on_window)
     relation = streamed_relation(params.task)
     assert relation is not None
     tracks = load_track_arrays(con)
@@ -316,6 +319,27 @@ def write_shards(
         sink.add(window_table(nodes, tracks, params, schema))
         if on_window is not None:
             on_window(done, len(windows))
+    return sink.close()
+
+
+def _write_stp(
+    con: duckdb.DuckDBPyConnection,
+    sink: _ShardSink,
+    params: BuildParams,
+    layout: ShardLayout,
+    on_window: Callable[[int, int], None] | None,
+) -> list[ShardFile]:
+    """The STP samples in shard order, their arrays gathered a row group at a time."""
+    x, y = load_positions(con)
+    order = ", ".join((*SORT_KEYS["stp"], "slot"))
+    slots = con.sql(
+        f"select {', '.join(SLOT_COLUMNS)} from shard_samples order by {order}"
+    ).to_arrow_table()
+    blocks = list(sample_blocks(slots, layout.rows_per_row_group))
+    for done, block in enumerate(blocks, start=1):
+        sink.add(sample_table(block, x, y, params, sink.schema))
+        if on_window is not None:
+            on_window(done, len(blocks))
     return sink.close()
 
 
