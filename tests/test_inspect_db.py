@@ -38,29 +38,32 @@ def test_every_relation_of_the_task_is_queryable(build_dir) -> None:
 
 def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
     as_views = [r for r in pipeline_relations("stp") if r.is_inspected_as_view]
-    assert [r.name for r in as_views] == ["int_tracks_ordered"]
+    assert [r.name for r in as_views] == ["int_tracks_ordered", "int_stp_track_rows"]
     con = duckdb.connect(str(build_dir / INSPECT_DB_NAME), read_only=True)
     try:
         kinds = dict(
             con.execute("select table_name, table_type from information_schema.tables").fetchall()
         )
         assert kinds["int_tracks_ordered"] == "VIEW"
+        assert kinds["int_stp_track_rows"] == "VIEW"
         assert kinds["tracks"] == "BASE TABLE"
-        # recompute the relation as a table in memory from the stored inputs
+        # recompute the relations as tables in memory from the stored inputs
         memory = duckdb.connect()
         memory.execute("attach $p as built (read_only)", {"p": str(build_dir / INSPECT_DB_NAME)})
-        for table in ("tracks", "stg_segments"):
+        for table in ("tracks", "stg_segments", "int_slots", "int_candidates_judged"):
             memory.execute(f"create table {table} as select * from built.{table}")
         params = BuildParams(val_size=0.2)
         for relation in pipeline_relations("stp"):
-            if relation.name == "stg_tracks":
+            if relation.name in ("stg_tracks", "int_tracks_ordered", "int_stp_track_rows"):
                 run_relation(memory, relation, params)
-            if relation.name == "int_tracks_ordered":
-                run_relation(memory, relation, params)
-                break
         query = "select * from {} order by segment, vehicle_id, frame_id"
         from_view = memory.execute(query.format("built.int_tracks_ordered")).fetchall()
         recomputed = memory.execute(query.format("int_tracks_ordered")).fetchall()
+        assert len(from_view) > 1000
+        assert from_view == recomputed
+        query = "select * from {} order by track_row"
+        from_view = memory.execute(query.format("built.int_stp_track_rows")).fetchall()
+        recomputed = memory.execute(query.format("int_stp_track_rows")).fetchall()
         assert len(from_view) > 1000
         assert from_view == recomputed
         memory.close()

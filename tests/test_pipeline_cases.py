@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS
+from ngsim_pipeline.shards import N_SLOTS, shard_paths, write_shards
 from tests.pipeline_harness import run_sql_pipeline
 from tests.stp_cases import CASES, Case
 
@@ -127,15 +128,20 @@ def _value(row: dict, index: tuple) -> object:
     return tuple(row[name])
 
 
-def test_array_values(built) -> None:
+def test_array_values(built, tmp_path) -> None:
+    # the arrays as the shards hold them: shard_samples selects the slots and their rows,
+    # the shard writer gathers the arrays
     case, con = built
+    if not case.expected_values:
+        pytest.skip("case does not pin array values")
+    write_shards(con, tmp_path, PARAMS)
+    samples = pq.read_table(shard_paths(tmp_path)).to_pylist()
     for (key, frame), values in case.expected_values.items():
         segment, target = case.pair(key)
-        rows = con.execute(
-            "select * from shard_samples where segment = $s and target_id = $t and frame = $f",
-            {"s": segment, "t": target, "f": frame},
-        )
-        names = [d[0] for d in rows.description]
-        (row,) = [dict(zip(names, r, strict=True)) for r in rows.fetchall()]
+        (row,) = [
+            r
+            for r in samples
+            if (r["segment"], r["target_id"], r["frame"]) == (segment, target, frame)
+        ]
         for index, expected in values.items():
             assert _value(row, index) == pytest.approx(tuple(expected), abs=1e-5), index
