@@ -46,6 +46,17 @@ def fixed_list(values: np.ndarray, kind: pa.DataType) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1)), type=kind)
 
 
+def table_of(columns: dict[str, np.ndarray | pa.Array], schema: pa.Schema) -> pa.Table:
+    """A shard table from its columns: numpy arrays become the schema's fixed-size lists."""
+    arrays = []
+    for field in schema:
+        value = columns[field.name]
+        if isinstance(value, np.ndarray):
+            value = fixed_list(value, field.type)
+        arrays.append(value.cast(field.type))
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
 def columns_by_row(
     con: duckdb.DuckDBPyConnection, relation: str, columns: tuple[str, ...]
 ) -> dict[str, np.ndarray]:

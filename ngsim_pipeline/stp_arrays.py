@@ -19,10 +19,10 @@ from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.row_gather import (
     columns_by_row,
-    fixed_list,
     future_offsets,
     history_offsets,
     relative_positions,
+    table_of,
 )
 
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
@@ -118,10 +118,4 @@ def sample_table(
         "slot_size": slot_size,
         "n_neighbours": slots["n_neighbours"].take(first),
     }
-    arrays = []
-    for field in schema:
-        value = columns[field.name]
-        if isinstance(value, np.ndarray):
-            value = fixed_list(value, field.type)
-        arrays.append(value.cast(field.type))
-    return pa.Table.from_arrays(arrays, schema=schema)
+    return table_of(columns, schema)
