@@ -27,18 +27,11 @@ def future_offsets(params: BuildParams) -> np.ndarray:
     return np.arange(params.future_step_frames, params.future_frames + 1, params.future_step_frames)
 
 
-def relative_positions(
-    x: np.ndarray,
-    y: np.ndarray,
-    rows: np.ndarray,
-    origin_x: np.ndarray,
-    origin_y: np.ndarray,
-) -> np.ndarray:
-    """float32 (n, k, 2): the positions of rows (n, k) minus each row's origin (n,)."""
-    out = np.empty((*rows.shape, 2), np.float32)
-    out[..., 0] = x[rows] - origin_x[:, None]
-    out[..., 1] = y[rows] - origin_y[:, None]
-    return out
+def relative_positions(xy: np.ndarray, rows: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """float32 (n, k, 2): positions xy (rows, 2) at rows (n, k) minus each one's origin (n, 2)."""
+    out = np.take(xy, rows, axis=0)  # float64 (n, k, 2), one gather of both coordinates
+    out -= origin[:, None, :]
+    return out.astype(np.float32)
 
 
 def fixed_list(values: np.ndarray, kind: pa.DataType) -> pa.Array:

@@ -330,14 +330,14 @@ def _write_stp(
     on_window: Callable[[int, int], None] | None,
 ) -> list[ShardFile]:
     """The STP samples in shard order, their arrays gathered a row group at a time."""
-    x, y = load_positions(con)
+    xy = load_positions(con)
     order = ", ".join((*SORT_KEYS["stp"], "slot"))
     slots = con.sql(
         f"select {', '.join(SLOT_COLUMNS)} from shard_samples order by {order}"
     ).to_arrow_table()
     blocks = list(sample_blocks(slots, layout.rows_per_row_group))
     for done, block in enumerate(blocks, start=1):
-        sink.add(sample_table(block, x, y, params, sink.schema))
+        sink.add(sample_table(block, xy, params, sink.schema))
         if on_window is not None:
             on_window(done, len(blocks))
     return sink.close()

@@ -45,13 +45,10 @@ SLOT_COLUMNS = (
 )
 
 
-def load_positions(con: duckdb.DuckDBPyConnection) -> tuple[np.ndarray, np.ndarray]:
-    """local_x and local_y (float64) of every row of `int_stp_track_rows`, by track_row."""
+def load_positions(con: duckdb.DuckDBPyConnection) -> np.ndarray:
+    """float64 (rows, 2): local_x, local_y of every row of `int_stp_track_rows`, by track_row."""
     columns = columns_by_row(con, ROWS_RELATION, ("local_x", "local_y"))
-    return (
-        np.asarray(columns["local_x"], dtype=np.float64),
-        np.asarray(columns["local_y"], dtype=np.float64),
-    )
+    return np.stack([columns["local_x"], columns["local_y"]], axis=1).astype(np.float64)
 
 
 def sample_blocks(slots: pa.Table, samples_per_block: int) -> Iterator[pa.Table]:
@@ -65,9 +62,12 @@ def sample_blocks(slots: pa.Table, samples_per_block: int) -> Iterator[pa.Table]
 
 
 def sample_table(
-    slots: pa.Table, x: np.ndarray, y: np.ndarray, params: BuildParams, schema: pa.Schema
+    slots: pa.Table, xy: np.ndarray, params: BuildParams, schema: pa.Schema
 ) -> pa.Table:
-    """One shard row per sample of a block of slot rows (ordered by sample, then slot)."""
+    """One shard row per sample of a block of slot rows (ordered by sample, then slot).
+
+    `xy` is :func:`load_positions`: the rows the slots' track_row numbers.
+    """
     slots = slots.combine_chunks()
     slot = slots["slot"].to_numpy().astype(np.int64)
     is_target = slot == 0
@@ -83,7 +83,7 @@ def sample_table(
     if (row[present] < 0).any():
         raise NgsimError(f"shard_samples: a non-empty slot has no row in {ROWS_RELATION}")
     target_row = row[first]
-    origin_x, origin_y = x[target_row], y[target_row]
+    origin = xy[target_row]
 
     slot_ids = np.zeros(n_samples * N_SLOTS, np.int32)
     slot_ids[place] = vehicle
@@ -96,10 +96,8 @@ def sample_table(
     past = history_offsets(params)
     hist = np.zeros((n_samples * N_SLOTS, len(past), 2), np.float32)
     owner = sample[present]
-    hist[place[present]] = relative_positions(
-        x, y, row[present, None] + past, origin_x[owner], origin_y[owner]
-    )
-    fut = relative_positions(x, y, target_row[:, None] + future_offsets(params), origin_x, origin_y)
+    hist[place[present]] = relative_positions(xy, row[present, None] + past, origin[owner])
+    fut = relative_positions(xy, target_row[:, None] + future_offsets(params), origin)
 
     slot_ids = slot_ids.reshape(n_samples, N_SLOTS)
     columns = {
@@ -113,7 +111,7 @@ def sample_table(
         "hist": hist,
         "hist_mask": slot_ids != 0,
         "fut": fut,
-        "origin": np.stack([origin_x, origin_y], axis=1),
+        "origin": origin,
         "slot_lane": slot_lane,
         "slot_size": slot_size,
         "n_neighbours": slots["n_neighbours"].take(first),

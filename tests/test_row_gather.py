@@ -44,10 +44,9 @@ def test_offsets_follow_the_paper_sampling() -> None:
 
 def test_positions_are_subtracted_in_double_and_rounded_once() -> None:
     # 1e8 + 0.3 has no float32 of its own: rounding before subtracting would give 0 or 8
-    x = np.array([100_000_000.3, 5.0, 7.5])
-    y = np.array([2.0, 4.0, -1.0])
+    xy = np.array([[100_000_000.3, 2.0], [5.0, 4.0], [7.5, -1.0]])
     rows = np.array([[0, 2], [1, 1]])
-    out = relative_positions(x, y, rows, np.array([100_000_000.0, 1.0]), np.array([1.0, 0.5]))
+    out = relative_positions(xy, rows, np.array([[100_000_000.0, 1.0], [1.0, 0.5]]))
     assert out.dtype == np.float32 and out.shape == (2, 2, 2)
     assert out[0, 0, 0] == np.float32(100_000_000.3 - 100_000_000.0)
     assert out[0, 0, 0] != np.float32(np.float32(100_000_000.3) - np.float32(100_000_000.0))

@@ -46,9 +46,9 @@ def test_blocks_hold_whole_samples() -> None:
 
 def test_layout_of_a_sample_with_only_its_target() -> None:
     params = BuildParams()
-    x = np.arange(100, dtype=np.float64) * 0.5  # row r at x = r / 2, y = r
-    y = np.arange(100, dtype=np.float64)
-    table = sample_table(_slots(2), x, y, params, stp_schema(params))
+    rows = np.arange(100, dtype=np.float64)
+    xy = np.stack([rows * 0.5, rows], axis=1)  # row r at x = r / 2, y = r
+    table = sample_table(_slots(2), xy, params, stp_schema(params))
     row = table.to_pylist()[1]  # target at t is row 31
     assert row["origin"] == [15.5, 31.0]
     assert row["slot_ids"] == [1] + [0] * (N_SLOTS - 1)
@@ -66,6 +66,6 @@ def test_layout_of_a_sample_with_only_its_target() -> None:
 
 def test_a_sample_without_all_its_slots_is_refused() -> None:
     params = BuildParams()
-    x = y = np.zeros(100)
+    xy = np.zeros((100, 2))
     with pytest.raises(NgsimError, match="every sample must have 9 slots"):
-        sample_table(_slots(2, drop_last_slot=True), x, y, params, stp_schema(params))
+        sample_table(_slots(2, drop_last_slot=True), xy, params, stp_schema(params))
