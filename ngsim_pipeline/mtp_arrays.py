@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import duckdb
 import numpy as np
 import pyarrow as pa
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
@@ -20,6 +21,7 @@ from ngsim_pipeline.params import BuildParams
 N_TARGET_PLACES = 8  # the ego's slots 1-8 (docs/mtp.md)
 N_CENTRES = 1 + N_TARGET_PLACES  # the ego and the target positions
 N_NEIGHBOUR_SLOTS = 8  # slots 1-8 of a centre
+_BLOCK_NODES = 16_384  # nodes whose arrays are gathered at once
 _SLOTS = [f"slot_{k}" for k in range(1, N_NEIGHBOUR_SLOTS + 1)]
 
 
@@ -32,8 +34,7 @@ def mtp_nodes(params: BuildParams) -> int:
 class TrackArrays:
     """The columns of `int_mtp_track_rows`, indexed by `track_row`."""
 
-    x: np.ndarray  # float64 local_x
-    y: np.ndarray  # float64 local_y
+    xy: np.ndarray  # float64 (local_x, local_y), shape (rows, 2)
     lane: np.ndarray  # int8 lane_id
     size: np.ndarray  # float32 (v_length, v_width), shape (rows, 2)
     slots: np.ndarray  # int32 slot_1 .. slot_8 vehicle ids (0: empty or not needed)
@@ -55,8 +56,7 @@ def load_track_arrays(con: duckdb.DuckDBPyConnection) -> TrackArrays:
         raise NgsimError("int_mtp_track_rows: a lane_id does not fit the shards' int8 node_lane")
     slots = np.stack([table[name] for name in _SLOTS], axis=1).astype(np.int32)
     return TrackArrays(
-        x=np.asarray(table["local_x"], dtype=np.float64),
-        y=np.asarray(table["local_y"], dtype=np.float64),
+        xy=np.stack([table["local_x"], table["local_y"]], axis=1).astype(np.float64),
         lane=lane.astype(np.int8),
         size=np.stack([table["v_length"], table["v_width"]], axis=1).astype(np.float32),
         slots=slots,
@@ -68,59 +68,60 @@ def _fixed_list(values: np.ndarray, kind: pa.DataType) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1)), type=kind)
 
 
-def window_table(nodes: pa.Table, tracks: TrackArrays, params: BuildParams, schema: pa.Schema):
+def _column(nodes: pa.Table, name: str) -> np.ndarray:
+    return nodes[name].to_numpy()
+
+
+def window_table(
+    nodes: pa.Table, tracks: TrackArrays, params: BuildParams, schema: pa.Schema
+) -> pa.Table:
     """One shard row per sample of a window, in the order of the node rows (ego first)."""
     n_nodes = mtp_nodes(params)
-    nodes = nodes.combine_chunks()
-    node = nodes["node"].to_numpy()
+    node = _column(nodes, "node").astype(np.int64)
     is_ego = node == 0
     first = np.flatnonzero(is_ego)
     n_samples = len(first)
     sample = np.cumsum(is_ego) - 1
     place = sample * n_nodes + node  # flat (sample, node) position
-    vehicle = nodes["vehicle_id"].to_numpy()
-    role = nodes["node_role"].to_numpy()
-    row = nodes["track_row"].to_numpy()
-    origin_x = nodes["origin_x"].to_numpy()[first]
-    origin_y = nodes["origin_y"].to_numpy()[first]
+    role = _column(nodes, "node_role")
+    row = _column(nodes, "track_row")
+    origin = np.stack(
+        [_column(nodes, "origin_x")[first], _column(nodes, "origin_y")[first]], axis=1
+    )
 
     node_ids = np.zeros(n_samples * n_nodes, np.int32)
-    node_ids[place] = vehicle
+    node_ids[place] = _column(nodes, "vehicle_id")
     node_role = np.full(n_samples * n_nodes, -1, np.int8)
     node_role[place] = role
-    node_row = np.full(n_samples * n_nodes, -1, np.int64)
-    node_row[place] = row
     node_lane = np.zeros(n_samples * n_nodes, np.int8)
     node_lane[place] = tracks.lane[row]
     node_size = np.zeros((n_samples * n_nodes, 2), np.float32)
     node_size[place] = tracks.size[row]
 
-    past = np.arange(-params.history_frames, 1, params.history_step_frames)
-    hist = np.zeros((n_samples * n_nodes, len(past), 2), np.float32)
-    rows = row[:, None] + past
-    hist[place, :, 0] = tracks.x[rows] - origin_x[sample, None]
-    hist[place, :, 1] = tracks.y[rows] - origin_y[sample, None]
-
-    coming = np.arange(
-        params.future_step_frames, params.future_frames + 1, params.future_step_frames
+    # a vehicle's frames t - history .. t are its rows row - history .. row (see
+    # int_mtp_track_rows), its frames t + step .. t + future the rows after it
+    past = sliding_window_view(tracks.xy, params.history_frames + 1, axis=0)
+    past = past[:, :, :: params.history_step_frames]  # (rows, xy, points)
+    hist = _zeros((n_samples * n_nodes, params.history_points, 2), np.float32)
+    _gather_relative(hist, place, past, row - params.history_frames, origin[sample])
+    coming = sliding_window_view(
+        tracks.xy[params.future_step_frames :], params.future_frames, axis=0
     )
-    target = role == 1
-    fut = np.zeros((n_samples * N_TARGET_PLACES, len(coming), 2), np.float32)
+    coming = coming[:, :, :: params.future_step_frames]
+    target = np.flatnonzero(role == 1)
+    fut = _zeros((n_samples * N_TARGET_PLACES, params.future_points, 2), np.float32)
     target_place = sample[target] * N_TARGET_PLACES + node[target] - 1
-    rows = row[target, None] + coming
-    fut[target_place, :, 0] = tracks.x[rows] - origin_x[sample[target], None]
-    fut[target_place, :, 1] = tracks.y[rows] - origin_y[sample[target], None]
+    _gather_relative(fut, target_place, coming, row[target], origin[sample[target]])
 
     node_ids = node_ids.reshape(n_samples, n_nodes)
     node_role = node_role.reshape(n_samples, n_nodes)
-    centre_row = node_row.reshape(n_samples, n_nodes)[:, :N_CENTRES]
-    node_slots = _node_slots(centre_row, node_ids, tracks.slots)
+    centre = np.flatnonzero(node < N_CENTRES)  # the ego and the targets
+    node_slots = np.full((n_samples * N_CENTRES, N_NEIGHBOUR_SLOTS), -1, np.int8)
+    node_slots[sample[centre] * N_CENTRES + node[centre]] = _slot_nodes(
+        sample, node, _column(nodes, "vehicle_id"), sample[centre], tracks.slots[row[centre]]
+    )
 
     columns = {
-        "segment": nodes["segment"].take(first),
-        "ego_id": nodes["ego_id"].take(first),
-        "frame": nodes["frame"].take(first),
-        "split": nodes["split"].take(first),
         "node_ids": node_ids,
         "node_role": node_role,
         "hist": hist,
@@ -128,28 +129,64 @@ def window_table(nodes: pa.Table, tracks: TrackArrays, params: BuildParams, sche
         "fut": fut,
         "fut_mask": node_role[:, 1:N_CENTRES] == 1,
         "node_slots": node_slots,
-        "origin": np.stack([origin_x, origin_y], axis=1),
+        "origin": origin,
         "node_lane": node_lane,
         "node_size": node_size,
-        "n_targets": nodes["n_targets"].take(first),
-        "n_surrounding": nodes["n_surrounding"].take(first),
-        "surrounding_dropped": nodes["surrounding_dropped"].take(first),
     }
     arrays = []
     for field in schema:
-        value = columns[field.name]
-        if isinstance(value, np.ndarray):
-            value = _fixed_list(value, field.type)
-        arrays.append(value.cast(field.type))
+        if field.name in columns:
+            arrays.append(_fixed_list(columns[field.name], field.type))
+        else:  # a column of the sample: its value on the ego's row
+            arrays.append(nodes[field.name].take(first).cast(field.type))
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
-def _node_slots(centre_row: np.ndarray, node_ids: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """(samples, 9 * 8) int8: the node holding each centre's slot 1-8 vehicle, -1 if none."""
-    present = centre_row >= 0
-    slot_vehicle = np.where(present[:, :, None], slots[np.where(present, centre_row, 0)], 0)
-    same = slot_vehicle[:, :, :, None] == node_ids[:, None, None, :]
-    same &= (slot_vehicle != 0)[:, :, :, None]
-    found = same.any(axis=3)
-    index = np.where(found, same.argmax(axis=3), -1).astype(np.int8)
-    return index.reshape(len(centre_row), N_CENTRES * N_NEIGHBOUR_SLOTS)
+def _zeros(shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    """A zeroed array in Arrow's memory pool, which reuses freed memory window after window
+    (fresh pages from the system cost more than the arithmetic here)."""
+    size = int(np.prod(shape))
+    out = np.frombuffer(pa.allocate_buffer(size * np.dtype(dtype).itemsize), dtype, size)
+    out[:] = 0
+    return out.reshape(shape)
+
+
+def _gather_relative(
+    out: np.ndarray, place: np.ndarray, windows: np.ndarray, rows: np.ndarray, origin: np.ndarray
+) -> None:
+    """out[place] = windows[rows] (nodes, xy, points) minus origin (nodes, xy), as float32.
+
+    Subtracted in float64 and rounded to float32 once (the ufunc's output cast); done in
+    blocks of nodes so that the temporaries stay small and reused.
+    """
+    block = np.empty((_BLOCK_NODES, out.shape[1], 2), np.float32)
+    for start in range(0, len(rows), _BLOCK_NODES):
+        part = slice(start, start + _BLOCK_NODES)
+        points = windows[rows[part]].transpose(0, 2, 1)
+        done = block[: len(points)]
+        np.subtract(points, origin[part, None, :], out=done, casting="same_kind")
+        out[place[part]] = done
+
+
+def _slot_nodes(
+    sample: np.ndarray,
+    node: np.ndarray,
+    vehicle: np.ndarray,
+    centre_sample: np.ndarray,
+    slot_vehicles: np.ndarray,
+) -> np.ndarray:
+    """(centres, 8) int8: the node of the centre's sample holding each slot's vehicle, or -1.
+
+    A vehicle is at most one node of a sample, so (sample, vehicle) -> node is a lookup
+    table over the window's distinct vehicles (ids are small positive integers).
+    """
+    top = int(max(vehicle.max(initial=0), slot_vehicles.max(initial=0))) + 1
+    present = np.zeros(top, bool)
+    present[vehicle] = True
+    code = np.cumsum(present) - 1  # a window vehicle's column in the lookup table
+    n_vehicles = int(code[-1]) + 1
+    lookup = np.full((int(sample[-1]) + 1 if len(sample) else 0, n_vehicles + 1), -1, np.int8)
+    lookup[sample, code[vehicle]] = node
+    # an empty slot, or a vehicle that is no node of the window: the last column, all -1
+    column = np.where(present[slot_vehicles] & (slot_vehicles != 0), code[slot_vehicles], -1)
+    return lookup[centre_sample[:, None], column]
