@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections import deque
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +33,8 @@ SORT_KEYS = {
     "mtp": ("segment", "frame", "ego_id"),
     "cslstm": ("ds_id", "vehicle_id", "frame"),
 }
+# MTP: windows laid out ahead of the Parquet writer (bounds the memory they hold)
+_WINDOWS_QUEUED = 2
 CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
 # Parquet dictionary-encodes every column unless told otherwise. The CS-LSTM files keep it
 # for the split only: their mostly-zero grid ids and float lists come out a third smaller
@@ -306,16 +310,24 @@ def write_shards(
     assert relation is not None
     tracks = load_track_arrays(con)
     windows = list(_mtp_windows(con, layout.frames_per_window))
-    for done, (segment, start, stop) in enumerate(windows, start=1):
-        values = bind_values(
-            relation,
-            params,
-            {"stream_segment": segment, "frame_from": start, "frame_to": stop},
-        )
-        nodes = con.sql(relation.text, params=values).to_arrow_table()
-        sink.add(window_table(nodes, tracks, params, schema))
-        if on_window is not None:
-            on_window(done, len(windows))
+    # Parquet encoding runs in a second thread (pyarrow releases the GIL) while the next
+    # windows are queried and laid out; one writer thread keeps the row order.
+    with ThreadPoolExecutor(max_workers=1) as writer:
+        queued: deque[Future[None]] = deque()
+        for done, (segment, start, stop) in enumerate(windows, start=1):
+            values = bind_values(
+                relation,
+                params,
+                {"stream_segment": segment, "frame_from": start, "frame_to": stop},
+            )
+            nodes = con.sql(relation.text, params=values).to_arrow_table()
+            queued.append(writer.submit(sink.add, window_table(nodes, tracks, params, schema)))
+            while len(queued) > _WINDOWS_QUEUED or (queued and queued[0].done()):
+                queued.popleft().result()
+            if on_window is not None:
+                on_window(done, len(windows))
+        while queued:
+            queued.popleft().result()
     return sink.close()
 
 
