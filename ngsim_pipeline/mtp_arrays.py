@@ -22,7 +22,6 @@ N_TARGET_PLACES = 8  # the ego's slots 1-8 (docs/mtp.md)
 N_CENTRES = 1 + N_TARGET_PLACES  # the ego and the target positions
 N_NEIGHBOUR_SLOTS = 8  # slots 1-8 of a centre
 _BLOCK_NODES = 16_384  # nodes whose arrays are gathered at once
-_SLOTS = [f"slot_{k}" for k in range(1, N_NEIGHBOUR_SLOTS + 1)]
 
 
 def mtp_nodes(params: BuildParams) -> int:
@@ -32,21 +31,20 @@ def mtp_nodes(params: BuildParams) -> int:
 
 @dataclass(frozen=True)
 class TrackArrays:
-    """The columns of `int_mtp_track_rows`, indexed by `track_row`."""
+    """The columns of `int_mtp_track_rows` and `int_mtp_row_slots`, indexed by `track_row`."""
 
     xy: np.ndarray  # float64 (local_x, local_y), shape (rows, 2)
     lane: np.ndarray  # int8 lane_id
     size: np.ndarray  # float32 (v_length, v_width), shape (rows, 2)
-    slots: np.ndarray  # int32 slot_1 .. slot_8 vehicle ids (0: empty or not needed)
+    slots: np.ndarray  # int32 (rows, 8): slot 1-8 vehicle ids (0: empty, or no slots)
 
 
 def load_track_arrays(con: duckdb.DuckDBPyConnection) -> TrackArrays:
-    """Every row of `int_mtp_track_rows` as numpy arrays, position = track_row."""
+    """Every row of `int_mtp_track_rows` (and its slots) as numpy arrays, position = track_row."""
     table = con.sql(
         "select track_row, local_x, local_y, coalesce(lane_id, 0) as lane_id,"
-        " coalesce(v_length, 0) as v_length, coalesce(v_width, 0) as v_width, "
-        + ", ".join(f"coalesce({name}, 0) as {name}" for name in _SLOTS)
-        + " from int_mtp_track_rows order by track_row"
+        " coalesce(v_length, 0) as v_length, coalesce(v_width, 0) as v_width"
+        " from int_mtp_track_rows order by track_row"
     ).fetchnumpy()
     track_row = table["track_row"]
     if not np.array_equal(track_row, np.arange(len(track_row))):
@@ -54,7 +52,12 @@ def load_track_arrays(con: duckdb.DuckDBPyConnection) -> TrackArrays:
     lane = table["lane_id"]
     if len(lane) and (lane.min() < np.iinfo(np.int8).min or lane.max() > np.iinfo(np.int8).max):
         raise NgsimError("int_mtp_track_rows: a lane_id does not fit the shards' int8 node_lane")
-    slots = np.stack([table[name] for name in _SLOTS], axis=1).astype(np.int32)
+    slots = np.zeros((len(track_row), N_NEIGHBOUR_SLOTS), np.int32)
+    row_slots = con.sql(
+        "select track_row, slot, coalesce(slot_vehicle_id, 0) as slot_vehicle_id"
+        " from int_mtp_row_slots"
+    ).fetchnumpy()
+    slots[row_slots["track_row"], row_slots["slot"] - 1] = row_slots["slot_vehicle_id"]
     return TrackArrays(
         xy=np.stack([table["local_x"], table["local_y"]], axis=1).astype(np.float64),
         lane=lane.astype(np.int8),

@@ -1,5 +1,5 @@
 -- int_mtp_samples: the MTP samples (SPEC §4, docs/mtp.md) with their split and counts.
--- one row per (segment, ego_id, frame).
+-- one row per (segment, ego_id, frame); ego_row the ego's row in int_mtp_track_rows.
 -- task: mtp
 -- parameters: none
 with
@@ -22,24 +22,20 @@ int_mtp_surrounding as not materialized (
 
 node_counts as (
     select
-        int_mtp_nodes.segment,
-        int_mtp_nodes.ego_id,
-        int_mtp_nodes.frame,
+        int_mtp_nodes.ego_row,
         count(*) filter (where int_mtp_nodes.role = 'target') as n_targets,
         count(*) filter (where int_mtp_nodes.role = 'surrounding') as n_surrounding
     from int_mtp_nodes
-    group by all
+    group by int_mtp_nodes.ego_row
 ),
 
 dropped_counts as (
     select
-        int_mtp_surrounding.segment,
-        int_mtp_surrounding.ego_id,
-        int_mtp_surrounding.frame,
+        int_mtp_surrounding.ego_row,
         count(*) as surrounding_dropped
     from int_mtp_surrounding
     where not int_mtp_surrounding.is_kept
-    group by all
+    group by int_mtp_surrounding.ego_row
 ),
 
 samples as (
@@ -52,20 +48,17 @@ samples as (
         int_mtp_egos.origin_y,
         node_counts.n_targets,
         node_counts.n_surrounding,
-        coalesce(dropped_counts.surrounding_dropped, 0) as surrounding_dropped
+        coalesce(dropped_counts.surrounding_dropped, 0) as surrounding_dropped,
+        int_mtp_egos.ego_row
     from int_sample_splits
     inner join int_mtp_egos
         on int_sample_splits.segment = int_mtp_egos.segment
         and int_sample_splits.anchor_id = int_mtp_egos.ego_id
         and int_sample_splits.frame = int_mtp_egos.frame
     inner join node_counts
-        on int_sample_splits.segment = node_counts.segment
-        and int_sample_splits.anchor_id = node_counts.ego_id
-        and int_sample_splits.frame = node_counts.frame
+        on int_mtp_egos.ego_row = node_counts.ego_row
     left join dropped_counts
-        on int_sample_splits.segment = dropped_counts.segment
-        and int_sample_splits.anchor_id = dropped_counts.ego_id
-        and int_sample_splits.frame = dropped_counts.frame
+        on int_mtp_egos.ego_row = dropped_counts.ego_row
 )
 
 select * from samples

@@ -10,7 +10,7 @@
 -- track_row + $future_step_frames .. track_row + $future_frames (int_mtp_track_rows
 -- says why rows are frames), positions relative to the ego at t subtracted in DOUBLE
 -- and cast to FLOAT once; and each centre's slots (the ego's and every target's
--- slot_1 .. slot_8 at t) as the node holding that vehicle in the sample, -1 if none.
+-- slots 1-8 at t in int_mtp_row_slots) as the node holding that vehicle, -1 if none.
 -- task: mtp
 -- streamed: stream_segment, frame_from, frame_to
 -- parameters: $stream_segment, $frame_from, $frame_to
@@ -22,10 +22,6 @@ int_mtp_samples as not materialized (
 
 int_mtp_nodes as not materialized (
     select * from int_mtp_nodes
-),
-
-int_mtp_track_rows as not materialized (
-    select * from int_mtp_track_rows
 ),
 
 window_samples as (
@@ -42,17 +38,6 @@ window_nodes as (
     where int_mtp_nodes.segment = $stream_segment
         and int_mtp_nodes.frame >= $frame_from
         and int_mtp_nodes.frame < $frame_to
-),
-
-window_track_rows as (
-    select
-        int_mtp_track_rows.vehicle_id,
-        int_mtp_track_rows.frame,
-        int_mtp_track_rows.track_row
-    from int_mtp_track_rows
-    where int_mtp_track_rows.segment = $stream_segment
-        and int_mtp_track_rows.frame >= $frame_from
-        and int_mtp_track_rows.frame < $frame_to
 ),
 
 shard_nodes as (
@@ -73,14 +58,10 @@ shard_nodes as (
         case window_nodes.role
             when 'ego' then 0 when 'target' then 1 when 'surrounding' then 2
         end::tinyint as node_role,
-        window_track_rows.track_row
+        window_nodes.track_row
     from window_nodes
     inner join window_samples
-        on window_nodes.ego_id = window_samples.ego_id
-        and window_nodes.frame = window_samples.frame
-    inner join window_track_rows
-        on window_nodes.vehicle_id = window_track_rows.vehicle_id
-        and window_nodes.frame = window_track_rows.frame
+        on window_nodes.ego_row = window_samples.ego_row
 )
 
 select * from shard_nodes

@@ -1,8 +1,10 @@
 -- int_mtp_nodes: the nodes of every MTP sample (docs/mtp.md, Arrays).
--- one row per (segment, ego_id, frame, node); only present nodes.
+-- one row per (segment, ego_id, frame, node); only present nodes; track_row the node
+-- vehicle's row at t and ego_row the ego's, in int_mtp_track_rows.
 -- node 0 the ego, 1-8 the targets at the ego's slot positions, 9 onwards the kept
 -- surrounding vehicles in order of first appearance.
 -- task: mtp
+-- inspected as: view
 -- parameters: none
 with
 
@@ -25,7 +27,9 @@ ego_nodes as (
         int_sample_anchors.frame,
         0 as node,
         int_sample_anchors.anchor_id as vehicle_id,
-        'ego' as role
+        'ego' as role,
+        int_sample_anchors.ego_row as track_row,
+        int_sample_anchors.ego_row
     from int_sample_anchors
 ),
 
@@ -36,12 +40,12 @@ target_nodes as (
         int_mtp_targets.frame,
         int_mtp_targets.target_position as node,
         int_mtp_targets.vehicle_id,
-        'target' as role
+        'target' as role,
+        int_mtp_targets.target_row as track_row,
+        int_mtp_targets.ego_row
     from int_mtp_targets
     semi join int_sample_anchors
-        on int_mtp_targets.segment = int_sample_anchors.segment
-        and int_mtp_targets.ego_id = int_sample_anchors.anchor_id
-        and int_mtp_targets.frame = int_sample_anchors.frame
+        on int_mtp_targets.ego_row = int_sample_anchors.ego_row
     where int_mtp_targets.is_target
 ),
 
@@ -53,12 +57,12 @@ surrounding_nodes as (
         -- after the ego and the eight target positions
         (8 + int_mtp_surrounding.surrounding_rank)::integer as node,
         int_mtp_surrounding.vehicle_id,
-        'surrounding' as role
+        'surrounding' as role,
+        int_mtp_surrounding.vehicle_row as track_row,
+        int_mtp_surrounding.ego_row
     from int_mtp_surrounding
     semi join int_sample_anchors
-        on int_mtp_surrounding.segment = int_sample_anchors.segment
-        and int_mtp_surrounding.ego_id = int_sample_anchors.anchor_id
-        and int_mtp_surrounding.frame = int_sample_anchors.frame
+        on int_mtp_surrounding.ego_row = int_sample_anchors.ego_row
     where int_mtp_surrounding.is_kept
 ),
 

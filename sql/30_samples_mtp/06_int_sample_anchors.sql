@@ -1,10 +1,14 @@
 -- int_sample_anchors: the samples of the task being built, by the vehicle each one is
 -- about (its anchor: the MTP ego), for the split.
--- one row per (segment, anchor_id, frame).
+-- one row per (segment, anchor_id, frame); ego_row its row in int_mtp_track_rows.
 -- An ego frame is a sample when it has at least $mtp_min_targets targets.
 -- task: mtp
 -- parameters: $mtp_min_targets
 with
+
+int_mtp_egos as not materialized (
+    select * from int_mtp_egos
+),
 
 int_mtp_targets as not materialized (
     select * from int_mtp_targets
@@ -12,20 +16,21 @@ int_mtp_targets as not materialized (
 
 ego_target_counts as (
     select
-        int_mtp_targets.segment,
-        int_mtp_targets.ego_id as anchor_id,
-        int_mtp_targets.frame,
+        int_mtp_targets.ego_row,
         count(*) filter (where int_mtp_targets.is_target) as n_targets
     from int_mtp_targets
-    group by all
+    group by int_mtp_targets.ego_row
 ),
 
 mtp_samples as (
     select
-        ego_target_counts.segment,
-        ego_target_counts.anchor_id,
-        ego_target_counts.frame
+        int_mtp_egos.segment,
+        int_mtp_egos.ego_id as anchor_id,
+        int_mtp_egos.frame,
+        int_mtp_egos.ego_row
     from ego_target_counts
+    inner join int_mtp_egos
+        on ego_target_counts.ego_row = int_mtp_egos.ego_row
     where ego_target_counts.n_targets >= $mtp_min_targets
 )
 
