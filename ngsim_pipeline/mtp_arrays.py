@@ -107,8 +107,11 @@ def window_table(
     past = past[:, :, :: params.history_step_frames]  # (rows, xy, points)
     hist = _zeros((n_samples * n_nodes, params.history_points, 2), np.float32)
     _gather_relative(hist, place, past, row - params.history_frames, origin[sample])
+    # window r: rows r + step .. r + future (future - step + 1 rows: the last row fits)
     coming = sliding_window_view(
-        tracks.xy[params.future_step_frames :], params.future_frames, axis=0
+        tracks.xy[params.future_step_frames :],
+        params.future_frames - params.future_step_frames + 1,
+        axis=0,
     )
     coming = coming[:, :, :: params.future_step_frames]
     target = np.flatnonzero(role == 1)
