@@ -18,12 +18,14 @@ int_tracks_ordered as not materialized (
 
 track_rows as (
     select
-        row_number() over (
-            order by
-                int_tracks_ordered.segment,
-                int_tracks_ordered.vehicle_id,
-                int_tracks_ordered.frame_id
-        ) - 1 as track_row,
+        (
+            row_number() over (
+                order by
+                    int_tracks_ordered.segment,
+                    int_tracks_ordered.vehicle_id,
+                    int_tracks_ordered.frame_id
+            ) - 1
+        )::integer as track_row,
         int_tracks_ordered.segment,
         int_tracks_ordered.vehicle_id,
         int_tracks_ordered.frame_id as frame,

@@ -12,8 +12,8 @@ int_sample_anchors as not materialized (
     select * from int_sample_anchors
 ),
 
-int_mtp_targets as not materialized (
-    select * from int_mtp_targets
+int_mtp_ego_slots as not materialized (
+    select * from int_mtp_ego_slots
 ),
 
 int_mtp_surrounding as not materialized (
@@ -35,18 +35,18 @@ ego_nodes as (
 
 target_nodes as (
     select
-        int_mtp_targets.segment,
-        int_mtp_targets.ego_id,
-        int_mtp_targets.frame,
-        int_mtp_targets.target_position as node,
-        int_mtp_targets.vehicle_id,
+        int_sample_anchors.segment,
+        int_sample_anchors.anchor_id as ego_id,
+        int_sample_anchors.frame,
+        int_mtp_ego_slots.target_position as node,
+        int_mtp_ego_slots.vehicle_id,
         'target' as role,
-        int_mtp_targets.target_row as track_row,
-        int_mtp_targets.ego_row
-    from int_mtp_targets
-    semi join int_sample_anchors
-        on int_mtp_targets.ego_row = int_sample_anchors.ego_row
-    where int_mtp_targets.is_target
+        int_mtp_ego_slots.target_row as track_row,
+        int_mtp_ego_slots.ego_row
+    from int_mtp_ego_slots
+    inner join int_sample_anchors
+        on int_mtp_ego_slots.ego_row = int_sample_anchors.ego_row
+    where int_mtp_ego_slots.is_target
 ),
 
 surrounding_nodes as (

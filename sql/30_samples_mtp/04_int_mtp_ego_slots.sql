@@ -1,13 +1,13 @@
--- int_mtp_targets: the ego's slots 1-8 at t and which of them are targets
--- (docs/mtp.md, 2).
--- one row per (segment, ego_id, frame, target_position), positions 1-8; ego_row and
--- target_row (the slot vehicle's row at t) in int_mtp_track_rows.
+-- int_mtp_ego_slots: the ego's slots 1-8 at t and which of them are targets
+-- (docs/mtp.md, 2), keyed by the ego's row only (int_mtp_targets adds the sample's
+-- segment, ego_id and frame): the relations after it join on ego_row.
+-- one row per (ego_row, target_position), positions 1-8; target_row the slot
+-- vehicle's row at t in int_mtp_track_rows.
 -- A slot's vehicle is a target when it has every frame t - h .. t and t + 1 .. t + f
 -- (int_mtp_row_slots), and it is not already in a lower slot of the ego.
 -- The ego itself (in a neighbour's slot of its own slots) is never its own target.
 -- not_target_reason says why not: empty, ego, duplicate, no_row_at_t, history, future.
 -- task: mtp
--- inspected as: view
 -- parameters: none
 with
 
@@ -21,9 +21,7 @@ int_mtp_row_slots as not materialized (
 
 ego_slots as (
     select
-        int_mtp_egos.segment,
         int_mtp_egos.ego_id,
-        int_mtp_egos.frame,
         int_mtp_egos.ego_row,
         int_mtp_row_slots.slot as target_position,
         int_mtp_row_slots.slot_vehicle_id as vehicle_id,
@@ -53,18 +51,15 @@ slots_checked as (
     from ego_slots
 ),
 
-targets as (
+ego_slots_judged as (
     select
-        slots_checked.segment,
-        slots_checked.ego_id,
-        slots_checked.frame,
+        slots_checked.ego_row,
         slots_checked.target_position,
         slots_checked.vehicle_id,
         slots_checked.not_target_reason,
         slots_checked.not_target_reason is null as is_target,
-        slots_checked.ego_row,
         slots_checked.slot_row as target_row
     from slots_checked
 )
 
-select * from targets
+select * from ego_slots_judged

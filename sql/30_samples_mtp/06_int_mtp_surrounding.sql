@@ -12,8 +12,8 @@ int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_mtp_targets as not materialized (
-    select * from int_mtp_targets
+int_mtp_ego_slots as not materialized (
+    select * from int_mtp_ego_slots
 ),
 
 int_mtp_row_slots as not materialized (
@@ -21,15 +21,14 @@ int_mtp_row_slots as not materialized (
 ),
 
 targets as (
-    select int_mtp_targets.*
-    from int_mtp_targets
-    where int_mtp_targets.is_target
+    select int_mtp_ego_slots.*
+    from int_mtp_ego_slots
+    where int_mtp_ego_slots.is_target
 ),
 
 candidates_with_history as (
     select
         targets.ego_row,
-        targets.ego_id,
         targets.target_position,
         int_mtp_row_slots.slot,
         int_mtp_row_slots.slot_vehicle_id as vehicle_id,
@@ -47,7 +46,8 @@ not_ego_or_target as (
     anti join targets
         on candidates_with_history.ego_row = targets.ego_row
         and candidates_with_history.vehicle_id = targets.vehicle_id
-    where candidates_with_history.vehicle_id <> candidates_with_history.ego_id
+    -- not the ego: the same vehicle at the same frame is the same row
+    where candidates_with_history.vehicle_row <> candidates_with_history.ego_row
 ),
 
 first_appearances as (

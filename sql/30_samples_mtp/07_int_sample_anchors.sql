@@ -10,16 +10,16 @@ int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_mtp_targets as not materialized (
-    select * from int_mtp_targets
+int_mtp_ego_slots as not materialized (
+    select * from int_mtp_ego_slots
 ),
 
 ego_target_counts as (
     select
-        int_mtp_targets.ego_row,
-        count(*) filter (where int_mtp_targets.is_target) as n_targets
-    from int_mtp_targets
-    group by int_mtp_targets.ego_row
+        int_mtp_ego_slots.ego_row,
+        count(*) filter (where int_mtp_ego_slots.is_target) as n_targets
+    from int_mtp_ego_slots
+    group by int_mtp_ego_slots.ego_row
 ),
 
 mtp_samples as (
