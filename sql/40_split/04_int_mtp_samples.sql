@@ -12,30 +12,30 @@ int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_mtp_nodes as not materialized (
-    select * from int_mtp_nodes
+int_mtp_sample_nodes as not materialized (
+    select * from int_mtp_sample_nodes
 ),
 
-int_mtp_surrounding as not materialized (
-    select * from int_mtp_surrounding
+int_mtp_surrounding_ranked as not materialized (
+    select * from int_mtp_surrounding_ranked
 ),
 
 node_counts as (
     select
-        int_mtp_nodes.ego_row,
-        count(*) filter (where int_mtp_nodes.role = 'target') as n_targets,
-        count(*) filter (where int_mtp_nodes.role = 'surrounding') as n_surrounding
-    from int_mtp_nodes
-    group by int_mtp_nodes.ego_row
+        int_mtp_sample_nodes.ego_row,
+        count(*) filter (where int_mtp_sample_nodes.node_role = 1) as n_targets,
+        count(*) filter (where int_mtp_sample_nodes.node_role = 2) as n_surrounding
+    from int_mtp_sample_nodes
+    group by int_mtp_sample_nodes.ego_row
 ),
 
 dropped_counts as (
     select
-        int_mtp_surrounding.ego_row,
+        int_mtp_surrounding_ranked.ego_row,
         count(*) as surrounding_dropped
-    from int_mtp_surrounding
-    where not int_mtp_surrounding.is_kept
-    group by int_mtp_surrounding.ego_row
+    from int_mtp_surrounding_ranked
+    where not int_mtp_surrounding_ranked.is_kept
+    group by int_mtp_surrounding_ranked.ego_row
 ),
 
 samples as (

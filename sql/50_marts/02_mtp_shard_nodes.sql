@@ -20,8 +20,8 @@ int_mtp_samples as not materialized (
     select * from int_mtp_samples
 ),
 
-int_mtp_nodes as not materialized (
-    select * from int_mtp_nodes
+int_mtp_sample_nodes as not materialized (
+    select * from int_mtp_sample_nodes
 ),
 
 window_samples as (
@@ -30,14 +30,6 @@ window_samples as (
     where int_mtp_samples.segment = $stream_segment
         and int_mtp_samples.frame >= $frame_from
         and int_mtp_samples.frame < $frame_to
-),
-
-window_nodes as (
-    select int_mtp_nodes.*
-    from int_mtp_nodes
-    where int_mtp_nodes.segment = $stream_segment
-        and int_mtp_nodes.frame >= $frame_from
-        and int_mtp_nodes.frame < $frame_to
 ),
 
 shard_nodes as (
@@ -53,15 +45,13 @@ shard_nodes as (
         window_samples.n_surrounding::tinyint as n_surrounding,
         window_samples.surrounding_dropped::smallint as surrounding_dropped,
         ---------- the node
-        window_nodes.node,
-        window_nodes.vehicle_id,
-        case window_nodes.role
-            when 'ego' then 0 when 'target' then 1 when 'surrounding' then 2
-        end::tinyint as node_role,
-        window_nodes.track_row
-    from window_nodes
+        int_mtp_sample_nodes.node,
+        int_mtp_sample_nodes.vehicle_id,
+        int_mtp_sample_nodes.node_role,
+        int_mtp_sample_nodes.track_row
+    from int_mtp_sample_nodes
     inner join window_samples
-        on window_nodes.ego_row = window_samples.ego_row
+        on int_mtp_sample_nodes.ego_row = window_samples.ego_row
 )
 
 select * from shard_nodes

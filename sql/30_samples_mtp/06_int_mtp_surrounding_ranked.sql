@@ -1,16 +1,14 @@
--- int_mtp_surrounding: the surrounding vehicles of every ego frame (docs/mtp.md, 4).
--- one row per (segment, ego_id, frame, vehicle_id); ego_row and vehicle_row (the
--- vehicle's row at t) in int_mtp_track_rows.
+-- int_mtp_surrounding_ranked: the surrounding vehicles of every ego frame
+-- (docs/mtp.md, 4), keyed by the ego's row only (int_mtp_surrounding adds the sample's
+-- segment, ego_id and frame).
+-- one row per (ego_row, vehicle_id); vehicle_row the vehicle's row at t in
+-- int_mtp_track_rows.
 -- The slots 1-8 at t of every target, with every frame t - h .. t (int_mtp_row_slots),
 -- neither the ego nor a target, each vehicle once, numbered by first appearance
 -- (target position, then slot); the first $mtp_max_surrounding are kept (is_kept).
 -- task: mtp
 -- parameters: $mtp_max_surrounding
 with
-
-int_mtp_egos as not materialized (
-    select * from int_mtp_egos
-),
 
 int_mtp_ego_slots as not materialized (
     select * from int_mtp_ego_slots
@@ -72,17 +70,12 @@ surrounding_numbered as (
 
 surrounding as (
     select
-        int_mtp_egos.segment,
-        int_mtp_egos.ego_id,
-        int_mtp_egos.frame,
+        surrounding_numbered.ego_row,
         surrounding_numbered.vehicle_id,
         surrounding_numbered.surrounding_rank,
         surrounding_numbered.surrounding_rank <= $mtp_max_surrounding as is_kept,
-        surrounding_numbered.ego_row,
         surrounding_numbered.vehicle_row
     from surrounding_numbered
-    inner join int_mtp_egos
-        on surrounding_numbered.ego_row = int_mtp_egos.ego_row
 )
 
 select * from surrounding
