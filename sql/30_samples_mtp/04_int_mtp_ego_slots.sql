@@ -8,6 +8,7 @@
 -- The ego itself (in a neighbour's slot of its own slots) is never its own target.
 -- not_target_reason says why not: empty, ego, duplicate, no_row_at_t, history, future.
 -- task: mtp
+-- inspected as: view
 -- parameters: none
 with
 

@@ -1,6 +1,7 @@
 -- int_sample_anchors: the samples of the task being built, by the vehicle each one is
 -- about (its anchor: the MTP ego), for the split.
--- one row per (segment, anchor_id, frame); ego_row its row in int_mtp_track_rows.
+-- one row per (segment, anchor_id, frame); ego_row its row in int_mtp_track_rows;
+-- sample_row = 0, 1, 2, ... in shard order (segment, frame, anchor_id).
 -- An ego frame is a sample when it has at least $mtp_min_targets targets.
 -- task: mtp
 -- parameters: $mtp_min_targets
@@ -27,7 +28,12 @@ mtp_samples as (
         int_mtp_egos.segment,
         int_mtp_egos.ego_id as anchor_id,
         int_mtp_egos.frame,
-        int_mtp_egos.ego_row
+        int_mtp_egos.ego_row,
+        (
+            row_number() over (
+                order by int_mtp_egos.segment, int_mtp_egos.frame, int_mtp_egos.ego_id
+            ) - 1
+        )::integer as sample_row
     from ego_target_counts
     inner join int_mtp_egos
         on ego_target_counts.ego_row = int_mtp_egos.ego_row

@@ -1,8 +1,8 @@
 -- mtp_shard_nodes: the present nodes of the MTP samples of segment $stream_segment
 -- with $frame_from <= frame < $frame_to, each with its row in int_mtp_track_rows
 -- (docs/mtp.md, Arrays), from which the shard writer gathers the sample's arrays.
--- one row per (segment, ego_id, frame, node); rows ordered by (frame, ego_id, node),
--- so a sample's rows are consecutive and begin with its ego (node 0).
+-- one row per (segment, ego_id, frame, node); rows ordered by (sample_row, node), that
+-- is (frame, ego_id, node): a sample's rows are consecutive and begin with its ego.
 -- Streamed: the writer runs this file once per window of frames and writes each
 -- window's samples straight to Parquet, so the paper's 667 k samples never sit in memory.
 -- The writer takes a node's history from the rows track_row - $history_frames ..
@@ -48,11 +48,12 @@ shard_nodes as (
         int_mtp_sample_nodes.node,
         int_mtp_sample_nodes.vehicle_id,
         int_mtp_sample_nodes.node_role,
-        int_mtp_sample_nodes.track_row
+        int_mtp_sample_nodes.track_row,
+        int_mtp_sample_nodes.sample_row
     from int_mtp_sample_nodes
     inner join window_samples
-        on int_mtp_sample_nodes.ego_row = window_samples.ego_row
+        on int_mtp_sample_nodes.sample_row = window_samples.sample_row
 )
 
 select * from shard_nodes
-order by shard_nodes.frame, shard_nodes.ego_id, shard_nodes.node
+order by shard_nodes.sample_row, shard_nodes.node
