@@ -46,8 +46,22 @@ def in_child(code: str) -> Measurement:
     )
     if proc.returncode:
         raise RuntimeError(f"benchmark child failed:\n{proc.stderr[-2000:]}")
-    # the report is the last JSON object: DuckDB may draw its progress bar on stdout first,
-    # without a line break
-    tail = proc.stdout[proc.stdout.rindex('{"') :]
-    result = json.loads(tail.splitlines()[0])
+    result = _last_json_object(proc.stdout)
     return Measurement(result["seconds"], result["peak_rss_mb"], result)
+
+
+def _last_json_object(text: str) -> dict:
+    """The JSON object that ends the output (DuckDB may draw its progress bar on stdout
+    first, without a line break; the object itself may hold nested objects)."""
+    text = text.rstrip()
+    decoder = json.JSONDecoder()
+    start = text.rfind("{")
+    while start >= 0:
+        try:
+            found, end = decoder.raw_decode(text, start)
+        except json.JSONDecodeError:
+            found, end = None, -1
+        if isinstance(found, dict) and end == len(text):
+            return found
+        start = text.rfind("{", 0, start)
+    raise RuntimeError(f"benchmark child printed no result:\n{text[-2000:]}")
