@@ -22,6 +22,7 @@ N_TARGET_PLACES = 8  # the ego's slots 1-8 (docs/mtp.md)
 N_CENTRES = 1 + N_TARGET_PLACES  # the ego and the target positions
 N_NEIGHBOUR_SLOTS = 8  # slots 1-8 of a centre
 _BLOCK_NODES = 16_384  # nodes whose arrays are gathered at once
+_DENSE_IDS_MAX = 1 << 24  # vehicle ids up to this: a window's id lookup is a flat table
 
 
 def mtp_nodes(params: BuildParams) -> int:
@@ -184,15 +185,27 @@ def _slot_nodes(
     """(centres, 8) int8: the node of the centre's sample holding each slot's vehicle, or -1.
 
     A vehicle is at most one node of a sample, so (sample, vehicle) -> node is a lookup
-    table over the window's distinct vehicles (ids are small positive integers).
+    table over the window's distinct vehicles.
     """
-    top = int(max(vehicle.max(initial=0), slot_vehicles.max(initial=0))) + 1
-    present = np.zeros(top, bool)
-    present[vehicle] = True
-    code = np.cumsum(present) - 1  # a window vehicle's column in the lookup table
-    n_vehicles = int(code[-1]) + 1
+    n_vehicles, node_column, slot_column = _vehicle_columns(vehicle, slot_vehicles)
     lookup = np.full((int(sample[-1]) + 1 if len(sample) else 0, n_vehicles + 1), -1, np.int8)
-    lookup[sample, code[vehicle]] = node
+    lookup[sample, node_column] = node
     # an empty slot, or a vehicle that is no node of the window: the last column, all -1
-    column = np.where(present[slot_vehicles] & (slot_vehicles != 0), code[slot_vehicles], -1)
-    return lookup[centre_sample[:, None], column]
+    slot_column = np.where(slot_vehicles != 0, slot_column, -1)
+    return lookup[centre_sample[:, None], slot_column]
+
+
+def _vehicle_columns(vehicle: np.ndarray, wanted: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """The window's distinct vehicles: how many, each node's column, each wanted id's (-1: none)."""
+    low = min(vehicle.min(initial=0), wanted.min(initial=0))
+    top = int(max(vehicle.max(initial=0), wanted.max(initial=0))) + 1
+    if low >= 0 and top <= _DENSE_IDS_MAX:  # NGSIM ids: a table over the ids is cheaper
+        present = np.zeros(top, bool)
+        present[vehicle] = True
+        column = np.cumsum(present) - 1
+        return int(present.sum()), column[vehicle], np.where(present[wanted], column[wanted], -1)
+    vehicles, node_column = np.unique(vehicle, return_inverse=True)
+    found = np.searchsorted(vehicles, wanted)
+    hit = found < len(vehicles)
+    hit[hit] = vehicles[found[hit]] == wanted[hit]
+    return len(vehicles), node_column, np.where(hit, found, -1)
