@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -33,8 +32,9 @@ SORT_KEYS = {
     "mtp": ("segment", "frame", "ego_id"),
     "cslstm": ("ds_id", "vehicle_id", "frame"),
 }
-# MTP: windows laid out ahead of the Parquet writer (bounds the memory they hold)
-_WINDOWS_QUEUED = 2
+# MTP: shard files encoded at once, beside the next windows' SQL and layout (each holds
+# a file's rows, about 360 MB for the paper's 33 nodes)
+_FILES_ENCODED_AT_ONCE = 2
 CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
 # Parquet dictionary-encodes every column unless told otherwise. The CS-LSTM files keep it
 # for the split only: their mostly-zero grid ids and float lists come out a third smaller
@@ -300,9 +300,9 @@ def write_shards(
     (out_dir / SHARDS_DIR).mkdir(exist_ok=True)
     if params.task == "cslstm":
         return _write_cslstm(con, out_dir, schema, layout)
-    sink = _ShardSink(out_dir, schema, layout)
     columns = ", ".join(schema.names)
     if params.task == "stp":
+        sink = _ShardSink(out_dir, schema, layout)
         order = ", ".join(SORT_KEYS["stp"])
         sink.add(con.sql(f"select {columns} from shard_samples order by {order}").to_arrow_table())
         return sink.close()
@@ -310,10 +310,8 @@ def write_shards(
     assert relation is not None
     tracks = load_track_arrays(con)
     windows = list(_mtp_windows(con, layout.frames_per_window))
-    # Parquet encoding runs in a second thread (pyarrow releases the GIL) while the next
-    # windows are queried and laid out; one writer thread keeps the row order.
-    with ThreadPoolExecutor(max_workers=1) as writer:
-        queued: deque[Future[None]] = deque()
+    sink = _ParallelFileSink(out_dir, schema, layout)
+    try:
         for done, (segment, start, stop) in enumerate(windows, start=1):
             values = bind_values(
                 relation,
@@ -321,14 +319,64 @@ def write_shards(
                 {"stream_segment": segment, "frame_from": start, "frame_to": stop},
             )
             nodes = con.sql(relation.text, params=values).to_arrow_table()
-            queued.append(writer.submit(sink.add, window_table(nodes, tracks, params, schema)))
-            while len(queued) > _WINDOWS_QUEUED or (queued and queued[0].done()):
-                queued.popleft().result()
+            sink.add(window_table(nodes, tracks, params, schema))
             if on_window is not None:
                 on_window(done, len(windows))
-        while queued:
-            queued.popleft().result()
-    return sink.close()
+        return sink.close()
+    finally:
+        sink.shutdown()
+
+
+class _ParallelFileSink:
+    """As `_ShardSink` (same files, row groups and bytes), each file encoded in a thread.
+
+    Files are independent, so while the caller queries and lays out the next windows,
+    up to `_FILES_ENCODED_AT_ONCE` files are encoded at once (pyarrow releases the GIL).
+    """
+
+    def __init__(self, out_dir: Path, schema: pa.Schema, layout: ShardLayout) -> None:
+        self.out_dir, self.schema, self.layout = out_dir, schema, layout
+        group = layout.rows_per_row_group
+        # _ShardSink closes a file after the row group that reaches rows_per_file
+        self.rows_per_file = -(-layout.rows_per_file // group) * group
+        self._pool = ThreadPoolExecutor(max_workers=_FILES_ENCODED_AT_ONCE)
+        self._files: list[Future[ShardFile]] = []
+        self._pending: list[pa.Table] = []
+        self._pending_rows = 0
+
+    def add(self, table: pa.Table) -> None:
+        self._pending.append(table.cast(self.schema))
+        self._pending_rows += table.num_rows
+        while self._pending_rows >= self.rows_per_file:
+            self._cut(self.rows_per_file)
+
+    def _cut(self, rows: int) -> None:
+        merged = pa.concat_tables(self._pending) if self._pending else self.schema.empty_table()
+        head, rest = merged.slice(0, rows), merged.slice(rows)
+        self._pending, self._pending_rows = [rest], rest.num_rows
+        name = f"{SHARDS_DIR}/part-{len(self._files):05d}.parquet"
+        # wait for a thread before queueing more: bounds the rows held in memory
+        running = [f for f in self._files if not f.done()]
+        if len(running) >= _FILES_ENCODED_AT_ONCE:
+            running[0].result()
+        self._files.append(self._pool.submit(self._write_file, name, head))
+
+    def _write_file(self, name: str, table: pa.Table) -> ShardFile:
+        group = self.layout.rows_per_row_group
+        with pq.ParquetWriter(
+            self.out_dir / name, self.schema, compression=self.layout.compression
+        ) as writer:
+            for start in range(0, max(table.num_rows, 1), group):
+                writer.write_table(table.slice(start, group), row_group_size=group)
+        return ShardFile(name, table.num_rows, file_sha256(self.out_dir / name))
+
+    def close(self) -> list[ShardFile]:
+        if self._pending_rows or not self._files:
+            self._cut(self._pending_rows)  # an empty build still gets one shard
+        return [future.result() for future in self._files]
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _stream(con: duckdb.DuckDBPyConnection, query: str, sink: _ShardSink, batch_rows: int) -> None:
