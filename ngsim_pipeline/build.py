@@ -348,7 +348,7 @@ def _run_and_write(
         bar.update(task, detail="writing shards")
 
         def window_done(done: int, total: int) -> None:
-            bar.update(task, detail=f"shards: window {done:,} of {total:,}")
+            bar.update(task, detail=f"shards: part {done:,} of {total:,}")
 
         with clock.phase("shards"):
             shards = write_shards(con, staged, params, on_window=window_done)
