@@ -17,6 +17,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.row_gather import fixed_list
 
 N_TARGET_PLACES = 8  # the ego's slots 1-8 (docs/mtp.md)
 N_CENTRES = 1 + N_TARGET_PLACES  # the ego and the target positions
@@ -65,11 +66,6 @@ def load_track_arrays(con: duckdb.DuckDBPyConnection) -> TrackArrays:
         size=np.stack([table["v_length"], table["v_width"]], axis=1).astype(np.float32),
         slots=slots,
     )
-
-
-def _fixed_list(values: np.ndarray, kind: pa.DataType) -> pa.Array:
-    """A fixed-size list column of `kind` (the schema's type) from a (rows, ...) array."""
-    return pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1)), type=kind)
 
 
 def _column(nodes: pa.Table, name: str) -> np.ndarray:
@@ -143,7 +139,7 @@ def window_table(
     arrays = []
     for field in schema:
         if field.name in columns:
-            arrays.append(_fixed_list(columns[field.name], field.type))
+            arrays.append(fixed_list(columns[field.name], field.type))
         else:  # a column of the sample: its value on the ego's row
             arrays.append(nodes[field.name].take(first).cast(field.type))
     return pa.Table.from_arrays(arrays, schema=schema)
