@@ -30,12 +30,12 @@ from ngsim_pipeline.sources.integrity import RUNS
 INSPECT_DB_NAME = "inspect.duckdb"
 # A CS-LSTM build windows over every row and sorts every kept row (about 8 M for the six
 # recordings): without insertion order (every cslstm relation that is read in order says
-# `order by`) it is faster and smaller; the memory cap below keeps it from growing past 8 GB.
+# `order by`) it is faster and smaller. Set after ingest, whose rowids keep the input order.
 CSLSTM_DUCKDB_SETTINGS = {"preserve_insertion_order": False}
 _DUCKDB_MAGIC = b"DUCK"
 _SCRATCH = re.compile(r"ngsim-build-(?P<pid>\d+)-\w+")
 # DuckDB's working memory (at most this, and at most 80 % of the machine's); beyond it
-# the in-memory pipeline spills to a scratch folder. Keeps a build's peak under 4 GB.
+# the in-memory pipeline spills to a scratch folder. Keeps an STP or MTP build under 4 GB.
 DUCKDB_MEMORY_LIMIT_MB = 3000
 # A CS-LSTM build of the six recordings holds 8 M rows in five relations; at 3 GB its grid
 # windows spill (about 8 s more), at 4.5 GB they do not, for a peak of about 4.6 GB.
@@ -75,7 +75,7 @@ class _PhaseClock:
             self.seconds.append((name, time.perf_counter() - started))
 
 
-def _memory_limit_mb(task: str = "stp") -> int:
+def _memory_limit_mb(task: str) -> int:
     """The task's DuckDB memory cap, or 80 % of the physical memory if that is less."""
     cap = CSLSTM_DUCKDB_MEMORY_LIMIT_MB if task == "cslstm" else DUCKDB_MEMORY_LIMIT_MB
     try:
@@ -85,7 +85,7 @@ def _memory_limit_mb(task: str = "stp") -> int:
     return max(256, min(cap, physical_mb * 8 // 10))
 
 
-def _pipeline_connection(scratch: Path, task: str = "stp") -> duckdb.DuckDBPyConnection:
+def _pipeline_connection(scratch: Path, task: str) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB with explicit threads and memory limit, spilling to `scratch`."""
     return duckdb.connect(
         ":memory:",
@@ -298,8 +298,7 @@ def build(
                         twin=twin,
                         params=params,
                     )
-                # After ingest: its rowids must keep the input order (the conflict rule and
-                # the already-sorted fast path both read it).
+                # not before: the conflict rule and the already-sorted fast path read rowids
                 if params.task == "cslstm":
                     for name, value in CSLSTM_DUCKDB_SETTINGS.items():
                         con.execute(f"set {name} = $value", {"value": value})

@@ -17,7 +17,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.row_gather import fixed_list
+from ngsim_pipeline.row_gather import columns_by_row, fixed_list
 
 N_TARGET_PLACES = 8  # the ego's slots 1-8 (docs/mtp.md)
 N_CENTRES = 1 + N_TARGET_PLACES  # the ego and the target positions
@@ -43,18 +43,13 @@ class TrackArrays:
 
 def load_track_arrays(con: duckdb.DuckDBPyConnection) -> TrackArrays:
     """Every row of `int_mtp_track_rows` (and its slots) as numpy arrays, position = track_row."""
-    table = con.sql(
-        "select track_row, local_x, local_y, coalesce(lane_id, 0) as lane_id,"
-        " coalesce(v_length, 0) as v_length, coalesce(v_width, 0) as v_width"
-        " from int_mtp_track_rows order by track_row"
-    ).fetchnumpy()
-    track_row = table["track_row"]
-    if not np.array_equal(track_row, np.arange(len(track_row))):
-        raise NgsimError("int_mtp_track_rows: track_row must number the rows 0, 1, 2, ...")
+    table = columns_by_row(
+        con, "int_mtp_track_rows", ("local_x", "local_y", "lane_id", "v_length", "v_width")
+    )
     lane = table["lane_id"]
     if len(lane) and (lane.min() < np.iinfo(np.int8).min or lane.max() > np.iinfo(np.int8).max):
         raise NgsimError("int_mtp_track_rows: a lane_id does not fit the shards' int8 node_lane")
-    slots = np.zeros((len(track_row), N_NEIGHBOUR_SLOTS), np.int32)
+    slots = np.zeros((len(lane), N_NEIGHBOUR_SLOTS), np.int32)
     row_slots = con.sql(
         "select track_row, slot, coalesce(slot_vehicle_id, 0) as slot_vehicle_id"
         " from int_mtp_row_slots"

@@ -38,8 +38,8 @@ SORT_KEYS = {
     "mtp": ("segment", "frame", "ego_id"),
     "cslstm": ("ds_id", "vehicle_id", "frame"),
 }
-# MTP: shard files encoded at once, beside the next windows' SQL and layout (each holds
-# a file's rows, about 360 MB for the paper's 33 nodes)
+# Shard files encoded at once, beside the next rows' SQL and layout (each holds a file's
+# rows: about 360 MB for MTP's 33 nodes, 85 MB for STP)
 _FILES_ENCODED_AT_ONCE = 2
 CSLSTM_TRACKS_DIR = "tracks"  # BUILD/tracks/part-NNNNN.parquet: the splits' tracks
 # Parquet dictionary-encodes every column unless told otherwise. The CS-LSTM files keep it
@@ -216,68 +216,6 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-class _ShardSink:
-    """Cuts a stream of tables into row groups and files whose bounds depend on rows only."""
-
-    def __init__(
-        self,
-        out_dir: Path,
-        schema: pa.Schema,
-        layout: ShardLayout,
-        folder: str = SHARDS_DIR,
-        dictionary: bool | tuple[str, ...] = True,
-    ) -> None:
-        self.out_dir, self.schema, self.layout, self.folder = out_dir, schema, layout, folder
-        self.dictionary = dictionary  # Parquet's use_dictionary: True, or the columns to encode
-        self.files: list[ShardFile] = []
-        self._pending: list[pa.Table] = []
-        self._pending_rows = 0
-        self._writer: pq.ParquetWriter | None = None
-        self._rows_in_file = 0
-
-    def add(self, table: pa.Table) -> None:
-        # DuckDB hands back variable lists; the schema makes them fixed-size and non-null.
-        self._pending.append(table.cast(self.schema))
-        self._pending_rows += table.num_rows
-        while self._pending_rows >= self.layout.rows_per_row_group:
-            self._flush(self.layout.rows_per_row_group)
-
-    def _flush(self, rows: int) -> None:
-        merged = pa.concat_tables(self._pending) if self._pending else self.schema.empty_table()
-        group, rest = merged.slice(0, rows), merged.slice(rows)
-        self._pending, self._pending_rows = [rest], rest.num_rows
-        if self._writer is None:
-            name = f"{self.folder}/part-{len(self.files):05d}.parquet"
-            self._writer = pq.ParquetWriter(
-                self.out_dir / name,
-                self.schema,
-                compression=self.layout.compression,
-                use_dictionary=self.dictionary
-                if isinstance(self.dictionary, bool)
-                else list(self.dictionary),
-            )
-            self.files.append(ShardFile(name, 0, ""))
-        self._writer.write_table(group, row_group_size=self.layout.rows_per_row_group)
-        self._rows_in_file += group.num_rows
-        if self._rows_in_file >= self.layout.rows_per_file:
-            self._close_file()
-
-    def _close_file(self) -> None:
-        assert self._writer is not None
-        self._writer.close()
-        self._writer = None
-        name = self.files[-1].name
-        self.files[-1] = ShardFile(name, self._rows_in_file, file_sha256(self.out_dir / name))
-        self._rows_in_file = 0
-
-    def close(self) -> list[ShardFile]:
-        if self._pending_rows or not self.files:
-            self._flush(self._pending_rows)  # an empty build still gets one shard
-        if self._writer is not None:
-            self._close_file()
-        return self.files
-
-
 def _mtp_windows(con: duckdb.DuckDBPyConnection, frames: int) -> Iterator[tuple[str, int, int]]:
     """(segment, frame_from, frame_to) windows covering every MTP sample, in shard order."""
     bounds = con.execute(
@@ -307,13 +245,13 @@ def write_shards(
     if params.task == "cslstm":
         return _write_cslstm(con, out_dir, schema, layout)
     if params.task == "stp":
-        return _write_stp(con, _ShardSink(out_dir, schema, layout), params, layout, on_window)
+        with _ShardSink(out_dir, schema, layout) as sink:
+            return _write_stp(con, sink, params, on_window)
     relation = streamed_relation(params.task)
     assert relation is not None
     tracks = load_track_arrays(con)
     windows = list(_mtp_windows(con, layout.frames_per_window))
-    sink = _ParallelFileSink(out_dir, schema, layout)
-    try:
+    with _ShardSink(out_dir, schema, layout) as sink:
         for done, (segment, start, stop) in enumerate(windows, start=1):
             values = bind_values(
                 relation,
@@ -325,28 +263,43 @@ def write_shards(
             if on_window is not None:
                 on_window(done, len(windows))
         return sink.close()
-    finally:
-        sink.shutdown()
 
 
-class _ParallelFileSink:
-    """As `_ShardSink` (same files, row groups and bytes), each file encoded in a thread.
+class _ShardSink:
+    """Cuts a stream of tables into files and row groups whose bounds depend on rows only.
 
-    Files are independent, so while the caller queries and lays out the next windows,
-    up to `_FILES_ENCODED_AT_ONCE` files are encoded at once (pyarrow releases the GIL).
+    A file holds `rows_per_file` rows (rounded up to whole row groups), the last one the
+    rest; an empty stream still gives one file. Each file is encoded in a thread of its
+    own, up to `_FILES_ENCODED_AT_ONCE` at once (pyarrow releases the GIL), while the
+    caller queries and lays out the next rows. Use it in a `with` block.
     """
 
-    def __init__(self, out_dir: Path, schema: pa.Schema, layout: ShardLayout) -> None:
-        self.out_dir, self.schema, self.layout = out_dir, schema, layout
+    def __init__(
+        self,
+        out_dir: Path,
+        schema: pa.Schema,
+        layout: ShardLayout,
+        folder: str = SHARDS_DIR,
+        dictionary_columns: tuple[str, ...] | None = None,
+    ) -> None:
+        self.out_dir, self.schema, self.layout, self.folder = out_dir, schema, layout, folder
+        # Parquet's use_dictionary: every column (None), or only these
+        self.use_dictionary = True if dictionary_columns is None else list(dictionary_columns)
         group = layout.rows_per_row_group
-        # _ShardSink closes a file after the row group that reaches rows_per_file
         self.rows_per_file = -(-layout.rows_per_file // group) * group
         self._pool = ThreadPoolExecutor(max_workers=_FILES_ENCODED_AT_ONCE)
         self._files: list[Future[ShardFile]] = []
         self._pending: list[pa.Table] = []
         self._pending_rows = 0
 
+    def __enter__(self) -> _ShardSink:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
     def add(self, table: pa.Table) -> None:
+        # DuckDB hands back variable lists; the schema makes them fixed-size and non-null.
         self._pending.append(table.cast(self.schema))
         self._pending_rows += table.num_rows
         while self._pending_rows >= self.rows_per_file:
@@ -356,7 +309,7 @@ class _ParallelFileSink:
         merged = pa.concat_tables(self._pending) if self._pending else self.schema.empty_table()
         head, rest = merged.slice(0, rows), merged.slice(rows)
         self._pending, self._pending_rows = [rest], rest.num_rows
-        name = f"{SHARDS_DIR}/part-{len(self._files):05d}.parquet"
+        name = f"{self.folder}/part-{len(self._files):05d}.parquet"
         # wait for a thread before queueing more: bounds the rows held in memory
         running = [f for f in self._files if not f.done()]
         if len(running) >= _FILES_ENCODED_AT_ONCE:
@@ -366,26 +319,26 @@ class _ParallelFileSink:
     def _write_file(self, name: str, table: pa.Table) -> ShardFile:
         group = self.layout.rows_per_row_group
         with pq.ParquetWriter(
-            self.out_dir / name, self.schema, compression=self.layout.compression
+            self.out_dir / name,
+            self.schema,
+            compression=self.layout.compression,
+            use_dictionary=self.use_dictionary,
         ) as writer:
             for start in range(0, max(table.num_rows, 1), group):
                 writer.write_table(table.slice(start, group), row_group_size=group)
         return ShardFile(name, table.num_rows, file_sha256(self.out_dir / name))
 
     def close(self) -> list[ShardFile]:
+        """Write what is left; the files in order, once every thread is done."""
         if self._pending_rows or not self._files:
             self._cut(self._pending_rows)  # an empty build still gets one shard
         return [future.result() for future in self._files]
-
-    def shutdown(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _write_stp(
     con: duckdb.DuckDBPyConnection,
     sink: _ShardSink,
     params: BuildParams,
-    layout: ShardLayout,
     on_window: Callable[[int, int], None] | None,
 ) -> list[ShardFile]:
     """The STP samples in shard order, their arrays gathered a row group at a time."""
@@ -394,7 +347,7 @@ def _write_stp(
     slots = con.sql(
         f"select {', '.join(SLOT_COLUMNS)} from shard_samples order by {order}"
     ).to_arrow_table()
-    blocks = list(sample_blocks(slots, layout.rows_per_row_group))
+    blocks = list(sample_blocks(slots, sink.layout.rows_per_row_group))
     for done, block in enumerate(blocks, start=1):
         sink.add(sample_table(block, xy, params, sink.schema))
         if on_window is not None:
@@ -413,10 +366,10 @@ def _write_cslstm(
     con: duckdb.DuckDBPyConnection, out_dir: Path, schema: pa.Schema, layout: ShardLayout
 ) -> list[ShardFile]:
     """The kept rows of the protocol as shards, streamed in row groups."""
-    sink = _ShardSink(out_dir, schema, layout, dictionary=CSLSTM_DICTIONARY_COLUMNS)
     columns = ", ".join(schema.names)
-    _stream(con, f"select {columns} from cslstm_shard_samples", sink, layout.rows_per_row_group)
-    return sink.close()
+    with _ShardSink(out_dir, schema, layout, dictionary_columns=CSLSTM_DICTIONARY_COLUMNS) as sink:
+        _stream(con, f"select {columns} from cslstm_shard_samples", sink, layout.rows_per_row_group)
+        return sink.close()
 
 
 def write_cslstm_tracks(
@@ -425,9 +378,13 @@ def write_cslstm_tracks(
     """The splits' tracks of a CS-LSTM build as `tracks/part-NNNNN.parquet` (names relative)."""
     cslstm_tracks_dir(out_dir).mkdir()
     schema = cslstm_tracks_schema()
-    sink = _ShardSink(
-        out_dir, schema, layout, folder=CSLSTM_TRACKS_DIR, dictionary=CSLSTM_DICTIONARY_COLUMNS
-    )
     columns = ", ".join(schema.names)
-    _stream(con, f"select {columns} from cslstm_shard_tracks", sink, layout.rows_per_row_group)
-    return sink.close()
+    with _ShardSink(
+        out_dir,
+        schema,
+        layout,
+        folder=CSLSTM_TRACKS_DIR,
+        dictionary_columns=CSLSTM_DICTIONARY_COLUMNS,
+    ) as sink:
+        _stream(con, f"select {columns} from cslstm_shard_tracks", sink, layout.rows_per_row_group)
+        return sink.close()
