@@ -1,7 +1,7 @@
 """Which leaf implements which task: one line per task, looked up by name.
 
 The core imports a leaf only through :func:`get_task`, by its module name, so that no core
-module depends on a leaf at import time (``tests/test_model_layout.py`` checks it).
+module depends on a leaf at import time (``tests/model/test_layout.py`` checks it).
 """
 
 from __future__ import annotations

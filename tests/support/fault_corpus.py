@@ -1,0 +1,481 @@
+"""A corpus of bad input, bad parameters and bad output paths, for every `ngsim` command.
+
+Each fault writes what it needs under a fresh folder and says, per command, the
+arguments that run into it and the message expected. The good database and build that
+the commands point at must come out of every fault byte-identical.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import random
+import re
+import shutil
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tests.support.ingest_error_cases import CASES as README_CASES
+from tests.support.ingest_fixtures import OLD_HEADER, csv_line, make_rows, txt_line
+
+STEM = "trajectories-0750am-0805am"
+
+
+@dataclass(frozen=True)
+class Goods:
+    """The good outputs every fault is run against, and the input they were made from."""
+
+    raw: Path  # a per-segment text file
+    db: Path  # written by `ngsim ingest raw`
+    build: Path  # written by `ngsim build raw`
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One way to get it wrong; `argv` gives the command line of each command it applies to."""
+
+    name: str
+    commands: tuple[str, ...]
+    argv: Callable[[Path, Goods], dict[str, list[str]]]
+    message: str  # regex searched in the one line on stderr
+    unprivileged: bool = False  # run without root's override of file permissions
+
+
+def _against_goods(inputs: list[Path], goods: Goods) -> dict[str, list[str]]:
+    """Bad input into the good database and (with --force) the good build."""
+    paths = [str(p) for p in inputs]
+    return {
+        "ingest": [*paths, "--db", str(goods.db)],
+        "build": [*paths, "--out", str(goods.build), "--force"],
+    }
+
+
+def _input_fault(name: str, make: Callable[[Path], Path | list[Path]], message: str, **kw):
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        made = make(tmp)
+        return _against_goods(made if isinstance(made, list) else [made], goods)
+
+    return Fault(name, ("ingest", "build"), argv, message, **kw)
+
+
+def _txt(folder: Path, rows: list[dict], name: str = f"{STEM}.txt") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text("".join(txt_line(r) + "\n" for r in rows))
+    return path
+
+
+# ---------- inputs that cannot be read
+
+
+def _unreadable_file_in_folder(tmp: Path) -> Path:
+    folder = tmp / "US-101"
+    _txt(folder / "a", make_rows(2, 3))
+    _txt(folder / "b", make_rows(2, 3, first_vehicle=5)).chmod(0)
+    return folder
+
+
+def _unreadable_subfolder(tmp: Path) -> Path:
+    folder = tmp / "US-101"
+    _txt(folder / "a", make_rows(2, 3))
+    _txt(folder / "b", make_rows(2, 3, first_vehicle=5))
+    (folder / "b").chmod(0)
+    return folder
+
+
+def _unreadable_file_named(tmp: Path) -> Path:
+    path = _txt(tmp, make_rows(2, 3))
+    path.chmod(0)
+    return path
+
+
+def _file_in_unreadable_folder_named(tmp: Path) -> Path:
+    path = _txt(tmp / "locked", make_rows(2, 3))
+    (tmp / "locked").chmod(0)
+    return path
+
+
+def _fifo(tmp: Path) -> Path:
+    path = tmp / f"{STEM}.txt"
+    os.mkfifo(path)
+    return path
+
+
+def _fifo_in_folder(tmp: Path) -> Path:
+    folder = tmp / "US-101"
+    _txt(folder, make_rows(2, 3))
+    os.mkfifo(folder / "pipe.txt")
+    return folder
+
+
+# ---------- damaged or odd encodings
+
+
+def _damaged_deflate_zip(tmp: Path) -> Path:
+    text = "".join(txt_line(r) + "\n" for r in make_rows(60, 60)).encode()
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(f"{STEM}.txt", text)
+    data = bytearray(path.read_bytes())
+    start = 30 + len(f"{STEM}.txt")  # local header, then the member's deflate data
+    noise = random.Random(1)
+    for offset in range(start + 200, start + 264):  # inside the deflate stream
+        data[offset] = noise.randrange(256)
+    path.write_bytes(bytes(data))
+    return path
+
+
+def _damaged_gz_in_zip(tmp: Path) -> Path:
+    text = OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in make_rows(60, 60))
+    data = bytearray(gzip.compress(text.encode(), compresslevel=1, mtime=0))
+    noise = random.Random(0)
+    at = int(len(data) * 0.7)  # past the first 64 KiB, which are read to tell the shape
+    data[at : at + 50] = bytes(noise.randrange(256) for _ in range(50))
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr(f"US-101/{STEM}.csv.gz", bytes(data))
+    return path
+
+
+def _gz_with_wrong_checksum(tmp: Path) -> Path:
+    """Data that decompresses fine, but not to what was compressed (its CRC-32 differs)."""
+    rows = make_rows(40, 40)  # more than the first 64 KiB, which are read to tell the shape
+    text = OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in rows)
+    data = bytearray(gzip.compress(text.encode(), mtime=0))
+    data[-8] ^= 0xFF  # the trailer's CRC-32
+    path = tmp / f"{STEM}.csv.gz"
+    path.write_bytes(bytes(data))
+    return path
+
+
+def _empty_zip(tmp: Path) -> Path:
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    zipfile.ZipFile(path, "w").close()
+    return path
+
+
+def _utf16(tmp: Path) -> Path:
+    path = tmp / f"{STEM}.csv"
+    text = OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in make_rows(2, 3))
+    path.write_bytes(text.encode("utf-16"))
+    return path
+
+
+def _vehicle_id_zero(tmp: Path) -> Path:
+    rows = make_rows(2, 3)
+    rows[2]["vehicle_id"] = 0  # data row 3: line 4 after the header
+    path = tmp / f"{STEM}.csv"
+    path.write_text(OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in rows))
+    return path
+
+
+def _same_name_twice(tmp: Path) -> list[Path]:
+    good = _txt(tmp / "a", make_rows(2, 3))
+    rows = make_rows(2, 3, first_vehicle=5)
+    bad = _txt(tmp / "b", rows, name=f"{STEM}.txt")
+    bad.write_text(bad.read_text().replace(txt_line(rows[1]), txt_line(rows[1]) + " 7"))
+    return [good, bad]
+
+
+def _truncated_duckdb(goods: Goods, tmp: Path) -> Path:
+    data = goods.db.read_bytes()
+    path = tmp / "truncated.duckdb"
+    path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def _checksum_failing_duckdb(goods: Goods, tmp: Path) -> Path:
+    data = bytearray(goods.db.read_bytes())
+    for offset in range(6 * 4096, 6 * 4096 + 64):  # inside the first block after the headers
+        data[offset] ^= 0x5A
+    path = tmp / "damaged.duckdb"
+    path.write_bytes(bytes(data))
+    return path
+
+
+# ---------- faults of each command
+
+
+def _db_input(make: Callable[[Goods, Path], Path]):
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        return _against_goods([make(goods, tmp)], goods)
+
+    return argv
+
+
+def _params(*args: str):
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        return {"build": [str(goods.raw), "--out", str(goods.build), "--force", *args]}
+
+    return argv
+
+
+def _output_is_input(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    data = str(shutil.copy(goods.raw, tmp / f"{STEM}.txt"))
+    return {"ingest": [data, "--db", data], "build": [data, "--out", data]}
+
+
+def _output_in_read_only_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    locked = tmp / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    return {
+        "ingest": [str(goods.raw), "--db", str(locked / "x.duckdb")],
+        "build": [str(goods.raw), "--out", str(locked / "b")],
+    }
+
+
+def _output_in_unreadable_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    locked = tmp / "locked"
+    locked.mkdir()
+    locked.chmod(0)
+    return {
+        "ingest": [str(goods.raw), "--db", str(locked / "x.duckdb")],
+        "build": [str(goods.raw), "--out", str(locked / "b")],
+    }
+
+
+def _unreadable_out_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    out = tmp / "b"
+    out.mkdir()
+    out.chmod(0)
+    return {"build": [str(goods.raw), "--out", str(out), "--force"]}
+
+
+def _sql(query: str):
+    """`ngsim sql` on the good build; `{build}` and `{tmp}` in the query name folders."""
+
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        return {"sql": [str(goods.build), query.format(build=goods.build, tmp=tmp)]}
+
+    return argv
+
+
+def _manifest_not_json(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    copy = tmp / "b"
+    shutil.copytree(goods.build, copy)
+    (copy / "manifest.json").write_text('{"task": "stp", "params": {"val_size": NaN')
+    return {"sql": [str(copy), "select 1"], "explain": [str(copy), "--vehicle", "1"]}
+
+
+def _readme_fault(name: str) -> Fault:
+    make, pattern = README_CASES[name]
+    return _input_fault(f"readme: {name}", make, pattern)
+
+
+_NOT_JSON = r"manifest.json: not valid JSON"
+_SQL_REFUSED = r"query failed: Permission Error: .*disabled"
+
+FAULTS: tuple[Fault, ...] = (
+    *(_readme_fault(name) for name in sorted(README_CASES)),
+    _input_fault(
+        "unreadable file in a folder",
+        _unreadable_file_in_folder,
+        rf"US-101/b/{STEM}.txt: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    _input_fault(
+        "unreadable sub-folder",
+        _unreadable_subfolder,
+        r"US-101/b: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    _input_fault(
+        "unreadable file named directly",
+        _unreadable_file_named,
+        rf"{STEM}.txt: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    _input_fault(
+        "file in an unreadable folder named directly",
+        _file_in_unreadable_folder_named,
+        rf"locked/{STEM}.txt: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    _input_fault("fifo", _fifo, rf"{STEM}.txt: not a regular file or folder"),
+    _input_fault("fifo in a folder", _fifo_in_folder, r"US-101/pipe.txt: not a regular file"),
+    _input_fault(
+        "damaged deflate data in a zip",
+        _damaged_deflate_zip,
+        rf"US-101-LosAngeles-CA.zip:{STEM}.txt: damaged compressed data in the zip archive",
+    ),
+    _input_fault(
+        "damaged gzip inside a zip",
+        _damaged_gz_in_zip,
+        rf"zip:US-101/{STEM}.csv.gz: damaged gzip data",
+    ),
+    _input_fault(
+        "gzip with a wrong checksum",
+        _gz_with_wrong_checksum,
+        rf"{STEM}.csv.gz: damaged gzip data \(CRC check failed",
+    ),
+    _input_fault("empty zip", _empty_zip, r"CA.zip: the zip archive is empty"),
+    _input_fault("utf-16", _utf16, rf"{STEM}.csv: the file is UTF-16 text.*re-save it as UTF-8"),
+    _input_fault(
+        "vehicle id 0",
+        _vehicle_id_zero,
+        rf"{STEM}.csv, line 4, column Vehicle_ID: expected a vehicle id >= 1, got '0'",
+    ),
+    _input_fault(
+        "two inputs of one name",
+        _same_name_twice,
+        rf"/b/{STEM}.txt, line 2: expected 18 whitespace-separated fields, found 19",
+    ),
+    Fault(
+        "truncated DuckDB file",
+        ("build",),
+        _db_input(_truncated_duckdb),
+        r"truncated.duckdb: damaged DuckDB database: IO Error",
+    ),
+    Fault(
+        "checksum-failing DuckDB file",
+        ("build",),
+        _db_input(_checksum_failing_duckdb),
+        r"damaged.duckdb: (cannot open as a|damaged) DuckDB database: .*checksum",
+    ),
+    Fault("output is the input", ("ingest", "build"), _output_is_input, r"is (the input|not a)"),
+    Fault(
+        "output in a read-only folder",
+        ("ingest", "build"),
+        _output_in_read_only_folder,
+        r"cannot write in (folder )?\S*locked \(.*Permission denied",
+        unprivileged=True,
+    ),
+    Fault(
+        "output in an unreadable folder",
+        ("ingest", "build"),
+        _output_in_unreadable_folder,
+        r"locked/(x.duckdb|b): cannot be looked at \(Permission denied\)",
+        unprivileged=True,
+    ),
+    Fault(
+        "unreadable --out folder",
+        ("build",),
+        _unreadable_out_folder,
+        r"--out \S+/b: cannot be read \(Permission denied\)",
+        unprivileged=True,
+    ),
+    Fault(
+        "history_step_frames=0",
+        ("build",),
+        _params("--set", "history_step_frames=0"),
+        r"invalid parameter: history_step_frames must be >= 1, got 0",
+    ),
+    Fault(
+        "history_frames=-30",
+        ("build",),
+        _params("--set", "history_frames=-30"),
+        r"invalid parameter: history_frames must be >= 1, got -30",
+    ),
+    Fault(
+        "cslstm grid of 63 cells",
+        ("build",),
+        _params("--preset", "cslstm", "--set", "cslstm_grid_cell_ft=9"),
+        r"invalid parameter: cslstm_grid_reach_ft / cslstm_grid_cell_ft give 63 grid cells;"
+        r" at most 62 are supported",
+    ),
+    Fault(
+        "val-size inf",
+        ("build",),
+        _params("--val-size", "inf"),
+        r"invalid parameter: val_size must be a finite number, got inf",
+    ),
+    Fault(
+        "val_size=nan",
+        ("build",),
+        _params("--set", "val_size=nan"),
+        r"invalid parameter: val_size must be a finite number, got nan",
+    ),
+    Fault(
+        "negative window",
+        ("build",),
+        _params("--set", "lateral_window_frames=-5"),
+        r"lateral_window_frames must be >= 1, got -5",
+    ),
+    Fault(
+        "required_lane_changes=-1",
+        ("build",),
+        _params("--set", "required_lane_changes=-1"),
+        r"required_lane_changes must be >= 1, got -1",
+    ),
+    Fault(
+        "NaN threshold",
+        ("build",),
+        _params("--set", "min_lateral_move_ft=nan"),
+        r"min_lateral_move_ft must be a finite number, got nan",
+    ),
+    Fault(
+        "combined_locations=mars",
+        ("build",),
+        _params("--set", "combined_locations=mars"),
+        r"combined_locations must name sites among us-101, .*got mars",
+    ),
+    Fault(
+        "task through --set",
+        ("build",),
+        _params("--set", "task=xyz"),
+        r"--set task=xyz: the task is chosen with --task",
+    ),
+    Fault(
+        "task=xyz",
+        ("build",),
+        _params("--task", "xyz"),
+        r"--task expects one of stp, mtp, .*got 'xyz'",
+    ),
+    Fault("empty query", ("sql",), _sql(""), r"the query is empty"),
+    *(
+        Fault(f"sql {name}", ("sql",), _sql(statement), refused)
+        for name, statement, refused in (
+            ("copy to manifest", "copy (select 1 as a) to '{build}/manifest.json'", _SQL_REFUSED),
+            ("copy to csv", "copy (select 1 as a) to '{tmp}/x.csv'", _SQL_REFUSED),
+            ("copy to parquet", "copy tracks to '{tmp}/x.parquet' (format parquet)", _SQL_REFUSED),
+            ("export database", "export database '{tmp}/e'", _SQL_REFUSED),
+            ("install", "install httpfs", _SQL_REFUSED),
+            ("load", "load httpfs", _SQL_REFUSED),
+            ("attach", "attach '{tmp}/other.duckdb' as other", _SQL_REFUSED),
+            ("read_csv", "select * from read_csv('/etc/passwd')", _SQL_REFUSED),
+            (
+                "read_parquet",
+                "select * from read_parquet('{build}/part-00000.parquet')",
+                _SQL_REFUSED,
+            ),
+            ("glob", "select * from glob('/*')", _SQL_REFUSED),
+            ("set", "set enable_external_access = true", r"configuration has been locked"),
+            ("create", "create table t as select 1", r"read-only"),
+        )
+    ),
+    Fault("empty query", ("sql",), _sql(""), r"the query is empty"),
+    *(
+        Fault(f"sql: {statement.split()[0]} {i}", ("sql",), _sql(statement), refused)
+        for i, (statement, refused) in enumerate(
+            (
+                ("copy (select 1 as a) to '{build}/manifest.json' (format csv)", _SQL_REFUSED),
+                ("copy (select 1 as a) to '{tmp}/x.csv'", _SQL_REFUSED),
+                ("copy tracks to '{tmp}/x.parquet' (format parquet)", _SQL_REFUSED),
+                ("export database '{tmp}/e'", _SQL_REFUSED),
+                ("install httpfs", _SQL_REFUSED),
+                ("load httpfs", _SQL_REFUSED),
+                ("attach '{tmp}/other.duckdb' as other", _SQL_REFUSED),
+                ("select * from read_csv('/etc/passwd')", _SQL_REFUSED),
+                ("select * from read_parquet('{build}/part-00000.parquet')", _SQL_REFUSED),
+                ("select * from glob('/*')", _SQL_REFUSED),
+                ("set enable_external_access = true", r"configuration has been locked"),
+                ("create table t as select 1", r"read-only"),
+            )
+        )
+    ),
+    Fault("manifest not JSON", ("sql", "explain"), _manifest_not_json, _NOT_JSON),
+)
+
+
+def fault_cases() -> list[tuple[Fault, str]]:
+    """Every (fault, command) pair, for parametrising a test."""
+    return [(fault, command) for fault in FAULTS for command in fault.commands]
+
+
+def case_id(case: tuple[Fault, str]) -> str:
+    """A readable test id: `command: fault name`."""
+    fault, command = case
+    return re.sub(r"\s+", "-", f"{command}:{fault.name}")
