@@ -15,9 +15,10 @@ import torch
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
+from model.predict import choose_split, predict
 from model.recipe import STATS_FILE, Standardisation, recipe_of_config, wrap
 from model.registry import task_of_build, task_of_config
-from model.results import LABELS, Evaluation, ModelResult, choose_split, label_of, predict
+from model.results import LABELS, Evaluation, ModelResult, label_of
 from model.runs import build_of, cpu_threads, read_config
 from model.task import Task, TaskData
 from model.typing import StrPath

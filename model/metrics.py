@@ -23,8 +23,41 @@ def weighted_mse(pred: Tensor, fut: Tensor, weights: Sequence[float] = LOSS_WEIG
         - **input:** ``pred``, ``fut`` :math:`(B, T_f, 2)`
         - **output:** a scalar
     """
+    return _weighted_squares(pred, fut, weights).mean()
+
+
+def masked_weighted_mse(
+    pred: Tensor, fut: Tensor, mask: Tensor, weights: Sequence[float] = LOSS_WEIGHTS
+) -> Tensor:
+    r"""``20 dx^2 + 0.5 dy^2`` in ft², averaged over the steps ``mask`` marks (0 if none).
+
+    Shapes:
+        - **input:** ``pred``, ``fut`` :math:`(B, T_f, 2)`, ``mask`` :math:`(B, T_f)` bool
+        - **output:** a scalar
+    """
+    per_step = _weighted_squares(pred, fut, weights)
+    keep = mask.to(per_step.dtype)
+    return (per_step * keep).sum() / keep.sum().clamp(min=1.0)
+
+
+def _weighted_squares(pred: Tensor, fut: Tensor, weights: Sequence[float]) -> Tensor:
+    """``w_x dx^2 + w_y dy^2`` per sample and step, :math:`(B, T_f)`."""
     d2 = (pred - fut).square()
-    return (weights[0] * d2[..., 0] + weights[1] * d2[..., 1]).mean()
+    return weights[0] * d2[..., 0] + weights[1] * d2[..., 1]
+
+
+def scaled_mse(pred: Tensor, fut: Tensor, scale: Tensor, mask: Tensor | None = None) -> Tensor:
+    r"""``(dx / s_x)^2 + (dy / s_y)^2`` averaged over targets and the steps ``mask`` marks.
+
+    Shapes:
+        - **input:** ``pred``, ``fut`` :math:`(M, T_f, 2)`, ``scale`` :math:`(2,)`,
+          ``mask`` :math:`(M, T_f)` bool or :obj:`None` (every step)
+        - **output:** a scalar
+    """
+    d2 = ((pred - fut) / scale).square().sum(-1)
+    if mask is not None:
+        return d2[mask].mean()
+    return d2.mean()
 
 
 def squared_error(pred: Tensor, fut: Tensor) -> Tensor:

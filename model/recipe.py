@@ -21,10 +21,8 @@ Run folders written before recipes existed have no ``recipe`` key and load as ``
 
 from __future__ import annotations
 
-import json
 import warnings
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -32,13 +30,34 @@ import torch
 from torch import Tensor
 
 from model.errors import ModelError
-from model.task import Task, TaskData
-from model.typing import EdgeIndex
+from model.metrics import scaled_mse
+from model.standardisation import (
+    STATS_FILE,
+    RecipeNetwork,
+    Standardisation,
+    identity_statistics,
+    training_statistics,
+)
+from model.task import Task
 
-#: The run folder's file of training-split statistics (only for recipes that standardise).
-STATS_FILE = "standardisation.json"
-#: Samples per pass when the statistics are gathered (no gradients, so large).
-_STATS_BATCH = 4096
+__all__ = [
+    "DEFAULT_RECIPE",
+    "LEGACY_RECIPE",
+    "RECIPES",
+    "STATS_FILE",
+    "Recipe",
+    "RecipeNetwork",
+    "Standardisation",
+    "fast_forward",
+    "get_recipe",
+    "identity_statistics",
+    "recipe_config",
+    "recipe_loss",
+    "recipe_of_config",
+    "scheduler",
+    "training_statistics",
+    "wrap",
+]
 
 
 @dataclass(frozen=True)
@@ -113,148 +132,6 @@ def recipe_of_config(config: dict[str, Any]) -> Recipe:
     return get_recipe(str(config.get("recipe", LEGACY_RECIPE)))
 
 
-@dataclass(frozen=True)
-class Standardisation:
-    """Per-coordinate statistics of the training split (x lateral, y longitudinal, ft).
-
-    ``input_mean``/``input_std`` are over every history point of every node the network
-    reads; ``output_scale`` is the root mean square of what the network predicts (the
-    future minus the baseline's extrapolation when the recipe offsets from it).
-    """
-
-    input_mean: tuple[float, float]
-    input_std: tuple[float, float]
-    output_scale: tuple[float, float]
-    offset_baseline: bool
-    history_step_s: float
-    future_step_s: float
-    split: str = "train"
-    samples: int = 0
-
-    def save(self, path: Path) -> None:
-        """Write as JSON (the run folder's :data:`STATS_FILE`)."""
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(asdict(self), indent=2, sort_keys=True) + "\n", "utf-8")
-        tmp.replace(path)
-
-    @classmethod
-    def load(cls, path: Path) -> Standardisation:
-        """Read :meth:`save`'s file (a one-line ModelError when it is missing or broken)."""
-        try:
-            raw = json.loads(path.read_text(encoding="utf-8"))
-            return cls(
-                input_mean=tuple(raw["input_mean"]),
-                input_std=tuple(raw["input_std"]),
-                output_scale=tuple(raw["output_scale"]),
-                offset_baseline=bool(raw["offset_baseline"]),
-                history_step_s=float(raw["history_step_s"]),
-                future_step_s=float(raw["future_step_s"]),
-                split=str(raw.get("split", "train")),
-                samples=int(raw.get("samples", 0)),
-            )
-        except FileNotFoundError:
-            raise ModelError(f"{path}: missing (the run's recipe standardises)") from None
-        except json.JSONDecodeError as exc:
-            raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelError(f"{path}: expected the keys of {STATS_FILE} ({exc})") from None
-
-
-def identity_statistics(data: TaskData, offset_baseline: bool) -> Standardisation:
-    """Statistics that change nothing (a recipe that offsets without standardising)."""
-    return Standardisation(
-        (0.0, 0.0), (1.0, 1.0), (1.0, 1.0), offset_baseline, data.history_step_s, data.future_step_s
-    )
-
-
-@torch.no_grad()
-def training_statistics(
-    task: Task, data: TaskData, train_index: Tensor, offset_baseline: bool
-) -> Standardisation:
-    """Mean and spread of the inputs, RMS of the outputs, over the samples at ``train_index``.
-
-    Sums run in float64 over batches of the task's own loader, so the figures do not
-    depend on batching; only the rows of ``train_index`` are read.
-    """
-    baseline = task.baseline(data) if offset_baseline else None
-    total = torch.zeros(2, dtype=torch.float64)
-    total_sq = torch.zeros(2, dtype=torch.float64)
-    points = 0
-    out_sq = torch.zeros(2, dtype=torch.float64)
-    out_points = 0
-    for batch in task.batches(data, train_index, _STATS_BATCH):
-        inputs = task.input_points(batch).reshape(-1, 2).double()
-        total += inputs.sum(0)
-        total_sq += inputs.square().sum(0)
-        points += inputs.shape[0]
-        target = batch.y.double()
-        if baseline is not None:
-            target = target - task.positions(task.forward(baseline, batch)).double()
-        if batch.y_mask is not None:
-            target = target[batch.y_mask]
-        target = target.reshape(-1, 2)
-        out_sq += target.square().sum(0)
-        out_points += target.shape[0]
-    if points < 2 or out_points < 1:
-        raise ModelError("the training split is too small to standardise (fewer than 2 points)")
-    mean = total / points
-    std = ((total_sq / points - mean.square()).clamp_min(0) * points / (points - 1)).sqrt()
-    scale = (out_sq / out_points).sqrt()
-    # a coordinate that never varies (a degenerate build) keeps its unit scale
-    std = torch.where(std > 0, std, torch.ones_like(std))
-    scale = torch.where(scale > 0, scale, torch.ones_like(scale))
-    return Standardisation(
-        (float(mean[0]), float(mean[1])),
-        (float(std[0]), float(std[1])),
-        (float(scale[0]), float(scale[1])),
-        offset_baseline,
-        data.history_step_s,
-        data.future_step_s,
-        samples=int(train_index.numel()),
-    )
-
-
-class RecipeNetwork(torch.nn.Module):
-    r"""A task's network in standardised units, optionally offset from the baseline.
-
-    .. math::
-        \hat{y} = b(x) + s \odot f\!\left(\frac{x - \mu}{\sigma}\right)
-
-    with :math:`f` the task's network, :math:`\mu, \sigma, s` the
-    :class:`Standardisation` (buffers that follow the device, read from the run folder's
-    :data:`STATS_FILE`, not from the weights' file) and :math:`b` the
-    baseline (constant velocity) or zero. Called as the task's network is,
-    ``(x, edge_index, target_index)``; returns positions in ft.
-
-    Args:
-        net (torch.nn.Module): The task's network.
-        stats (Standardisation): The training split's statistics.
-        baseline (torch.nn.Module, optional): The baseline to offset from, or :obj:`None`.
-    """
-
-    def __init__(
-        self, net: torch.nn.Module, stats: Standardisation, baseline: torch.nn.Module | None
-    ) -> None:
-        super().__init__()
-        self.net = net
-        self.baseline = baseline
-        # not in the state dict: the run folder's STATS_FILE is the one record of them
-        for name in ("input_mean", "input_std", "output_scale"):
-            value = torch.tensor(getattr(stats, name), dtype=torch.float32)
-            self.register_buffer(name, value, persistent=False)
-
-    def forward(self, x: Tensor, edge_index: EdgeIndex, target_index: Tensor) -> Tensor:
-        """Predict each target's future, ft."""
-        out = self.net((x - self.input_mean) / self.input_std, edge_index, target_index)
-        out = out * self.output_scale
-        if self.baseline is not None:
-            out = out + self.baseline(x, edge_index, target_index)
-        return out
-
-    def __repr__(self) -> str:
-        return f"{self.__class__.__name__}({self.net!r}, baseline={self.baseline!r})"
-
-
 def wrap(
     recipe: Recipe, task: Task, net: torch.nn.Module, stats: Standardisation | None
 ) -> torch.nn.Module:
@@ -280,10 +157,7 @@ def recipe_loss(
     """The recipe's training loss of a batch: the task's, or the MSE in standardised units."""
     if recipe.loss == "task" or not isinstance(net, RecipeNetwork):
         return task.loss(output, batch)
-    d2 = ((task.positions(output) - batch.y) / net.output_scale).square().sum(-1)
-    if batch.y_mask is not None:
-        return d2[batch.y_mask].mean()
-    return d2.mean()
+    return scaled_mse(task.positions(output), batch.y, net.output_scale, batch.y_mask)
 
 
 def scheduler(

@@ -1,4 +1,7 @@
-"""Predictions and tables, the same for every task: what evaluation returns and plots read."""
+"""Predictions and tables, the same for every task: what evaluation returns and plots read.
+
+Data only: running a task's network over a split is :func:`model.predict.predict`'s, so the
+task interface (:mod:`model.task`) can name these types without a circle."""
 
 from __future__ import annotations
 
@@ -10,8 +13,7 @@ import torch
 from torch import Tensor
 
 from model.errors import ModelError
-from model.metrics import FT_TO_M, RmseAccumulator
-from model.task import BatchLoader, Task, TaskData
+from model.metrics import RmseAccumulator, displacement_m
 
 #: How the tables and the plots name each model.
 LABELS = {"gr": "GR", "g": "G", "r": "R", "cv": "CV"}
@@ -52,45 +54,10 @@ class Predictions:
 
     def displacement_m(self, steps: list[int]) -> Tensor:
         """Per-target displacement (m) at future steps ``steps``, :math:`(M, H)`; NaN if absent."""
-        disp = (self.pred.double() - self.fut.double()).square().sum(-1).sqrt() * FT_TO_M
+        disp = displacement_m(self.pred.double(), self.fut.double())
         if self.mask is not None:
             disp = torch.where(self.mask, disp, torch.full_like(disp, float("nan")))
         return disp[:, steps]
-
-
-@torch.no_grad()
-def predict(
-    task: Task, net: torch.nn.Module, loader: BatchLoader, device: torch.device
-) -> Predictions:
-    """Run ``net`` over every batch of ``loader`` (in evaluation mode) and gather the targets."""
-    was_training = net.training
-    net.eval()
-    preds, futs, masks, rows, slots = [], [], [], [], []
-    loss_sum, weight = 0.0, 0
-    for batch in loader:
-        batch = batch.to(device)
-        output = task.forward(net, batch)
-        w = task.weight(batch)
-        loss_sum += float(task.loss(output, batch).double()) * w
-        weight += w
-        preds.append(task.positions(output).float().cpu())
-        futs.append(batch.y.cpu())
-        masks.append(None if batch.y_mask is None else batch.y_mask.cpu())
-        rows.append(batch.target_rows.cpu())
-        slots.append(batch.target_slot.cpu())
-    net.train(was_training)
-    if not preds:
-        empty, none = torch.empty(0, 0, 2), torch.empty(0, dtype=torch.long)
-        return Predictions(empty, empty, none, none)
-    mask = None if all(m is None for m in masks) else torch.cat(masks)
-    return Predictions(
-        torch.cat(preds),
-        torch.cat(futs),
-        torch.cat(rows),
-        torch.cat(slots),
-        mask,
-        loss_sum / max(weight, 1),
-    )
 
 
 @dataclass(frozen=True)
@@ -184,14 +151,3 @@ class Evaluation:
                 run = f"{Path(r.run).name if short else r.run} (epoch {r.epoch})"
             table.add_row(r.label, run, *(f"{v:.2f}" for v in r.rmse_m))
         return table
-
-
-def choose_split(data: TaskData, split: str | None) -> str:
-    """``split`` if given, else ``test`` when the build holds one, else ``val``."""
-    if split is None:
-        split = "test" if data.split_index("test").numel() else "val"
-    if data.split_index(split).numel() == 0:
-        raise ModelError(
-            f"the build has no {split!r} samples (it has {', '.join(data.split_names)})"
-        )
-    return split

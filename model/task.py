@@ -22,7 +22,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol
 
 import torch
 from torch import Tensor
@@ -30,9 +30,7 @@ from torch import Tensor
 from model.baseline import ConstantVelocity
 from model.errors import ModelError
 from model.metrics import weighted_mse
-
-if TYPE_CHECKING:
-    from model.results import Evaluation
+from model.results import Evaluation
 
 
 class TaskData(Protocol):

@@ -1,4 +1,5 @@
-"""Helpers every task's dataclasses of tensors share: splits, row selection, devices."""
+"""Helpers every task's dataclasses of tensors share (splits, row selection, devices) and
+their bases, :class:`TensorRows` and :class:`SplitRows`."""
 
 from __future__ import annotations
 
@@ -47,3 +48,35 @@ def move_to(obj: T, device: torch.device | str, non_blocking: bool = False) -> T
         if isinstance(value, Tensor):
             moved[f.name] = value.to(device, non_blocking=non_blocking)
     return replace(obj, **moved)  # type: ignore[type-var]
+
+
+class TensorRows:
+    """The base of every dataclass of tensors whose fields hold one row per sample on dim 0.
+
+    It gives the row selection and device moves every such dataclass needs; a subclass is a
+    frozen ``@dataclass`` and may hold fields that are not tensors (names, step lengths),
+    which these keep as they are.
+    """
+
+    def select(self: T, index: Tensor) -> T:
+        """The same dataclass with every tensor field gathered at ``index`` (dim 0)."""
+        return select_rows(self, index)
+
+    def concat(self: T, other: T) -> T:
+        """The same dataclass with each tensor field followed by ``other``'s (dim 0)."""
+        return concat_rows(self, other)
+
+    def to(self: T, device: torch.device | str, non_blocking: bool = False) -> T:
+        """The same dataclass with every tensor field on ``device``."""
+        return move_to(self, device, non_blocking)
+
+
+class SplitRows(TensorRows):
+    """A :class:`TensorRows` of samples with a ``split`` code per row into ``split_names``."""
+
+    split: Tensor
+    split_names: tuple[str, ...]
+
+    def split_index(self, name: str) -> Tensor:
+        """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
+        return split_rows(self.split, self.split_names, name)

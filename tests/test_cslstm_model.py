@@ -12,6 +12,7 @@ import torch
 from model.cslstm.data import CslstmSplit
 from model.cslstm.graph import star_batch
 from model.cslstm.task import CslstmTask
+from model.errors import ModelError
 from model.evaluate import evaluate
 from model.registry import get_task
 from model.train import train
@@ -63,6 +64,19 @@ def test_loss_leaves_out_missing_future_steps(tiny) -> None:
     assert float(task.loss(output, star)) == 0.0
     output[star.y_mask] += 1.0  # 1 ft in x and y everywhere present: 20 + 0.5
     assert float(task.loss(output, star)) == pytest.approx(20.5)
+
+
+def test_loader_batches_every_row_once_and_refuses_a_batch_size_below_1(tiny) -> None:
+    task = CslstmTask()
+    data = task.load(tiny)
+    index = data.split_index("val")
+    loader = task.batches(data, index, 7, shuffle=True, generator=torch.Generator().manual_seed(1))
+    rows = [batch.target_rows for batch in loader]
+    assert len(rows) == len(loader) == -(-index.numel() // 7)
+    assert sorted(torch.cat(rows).tolist()) == index.tolist()
+    assert torch.cat(rows).tolist() != index.tolist()  # shuffled
+    with pytest.raises(ModelError, match="batch size must be at least 1, got 0"):
+        task.batches(data, index, 0)
 
 
 def test_train_and_evaluate_report_rmse_at_1_to_5_s_beside_cv(tiny, tmp_path) -> None:

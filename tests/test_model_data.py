@@ -10,6 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
+from model.batching import RowLoader
 from model.errors import ModelError
 from model.shards import shard_files
 from model.stp.data import StarGraphLoader, StarGraphShards
@@ -66,6 +67,32 @@ def test_loader_visits_each_sample_once_and_reproducibly(build: Path) -> None:
     batch = next(iter(StarGraphLoader(data, index, 7)))
     assert torch.equal(batch.y, data.fut[index[:7]])
     assert batch.x.shape[0] == int(data.hist_mask[index[:7]].sum())
+
+
+class _Rows(RowLoader):
+    """The base loader with the rows themselves as the batch."""
+
+    def collate(self, rows: torch.Tensor) -> torch.Tensor:
+        return rows
+
+
+def test_the_loader_base_cuts_a_permutation_into_batches() -> None:
+    index = torch.arange(10, 20)
+    assert [b.tolist() for b in _Rows(index, 4)] == [[10, 11, 12, 13], [14, 15, 16, 17], [18, 19]]
+    dropped = _Rows(index, 4, drop_last=True)
+    assert (len(dropped), dropped.num_samples) == (2, 8)
+    assert [len(b) for b in dropped] == [4, 4]
+    shuffled = _Rows(index, 3, shuffle=True, generator=torch.Generator().manual_seed(0))
+    expected = index[torch.randperm(10, generator=torch.Generator().manual_seed(0))]
+    assert torch.equal(torch.cat(list(shuffled)), expected)
+
+
+def test_every_loader_refuses_a_batch_size_below_1(build: Path) -> None:
+    data = StarGraphShards(build).data
+    with pytest.raises(ModelError, match="batch size must be at least 1, got 0"):
+        StarGraphLoader(data, data.split_index("train"), 0)
+    with pytest.raises(ModelError, match="batch size must be at least 1, got -1"):
+        _Rows(torch.arange(3), -1)
 
 
 def test_getitem_is_a_pyg_data(build: Path) -> None:

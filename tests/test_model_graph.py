@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch_geometric.data import Batch, Data
 
-from model.stp.graph import collate_star_graphs, star_edge_index
+from model.graph import collate_star_graphs, star_edge_index
 from tests.shard_factory import one_thread  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.usefixtures("one_thread")

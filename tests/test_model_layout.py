@@ -1,5 +1,6 @@
-"""The floor plan of ``model/``: no import cycle, the core never imports a leaf, a leaf never
-imports the core's entry points; old run folders still resume and evaluate."""
+"""The floor plan of ``model/``: no import cycle (not even at the type level), the core never
+imports a leaf, a leaf never imports another leaf nor the core's entry points; old run folders
+still resume and evaluate."""
 
 from __future__ import annotations
 
@@ -30,22 +31,10 @@ def _module_name(path: Path, root: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _is_type_checking(node: ast.If) -> bool:
-    test = node.test
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
-    )
-
-
 def _imports(path: Path, modules: set[str]) -> set[str]:
-    """The ``model`` modules a file imports at run time (anywhere, ``TYPE_CHECKING`` aside)."""
+    """The ``model`` modules a file imports, anywhere (``TYPE_CHECKING`` blocks included)."""
     found: set[str] = set()
-
-    def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
-            for child in node.orelse:
-                visit(child)
-            return
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.split(".")[0] == "model")
         elif (
@@ -57,10 +46,6 @@ def _imports(path: Path, modules: set[str]) -> set[str]:
             for a in node.names:
                 sub = f"{node.module}.{a.name}"
                 found.add(sub if sub in modules else node.module)
-        for child in ast.iter_child_nodes(node):
-            visit(child)
-
-    visit(ast.parse(path.read_text(encoding="utf-8")))
     return found
 
 
@@ -125,6 +110,22 @@ def test_the_core_never_imports_a_leaf() -> None:
     assert not bad, f"core modules importing a leaf: {sorted(bad)}"
 
 
+def leaf_to_leaf(graph: dict[str, set[str]]) -> set[tuple[str, str]]:
+    """The (module, import) pairs of ``graph`` where a leaf imports another leaf."""
+    return {
+        (module, imported)
+        for module, imports in graph.items()
+        if (leaf := _leaf_of(module)) is not None
+        for imported in imports
+        if _leaf_of(imported) not in (None, leaf)
+    }
+
+
+def test_a_leaf_never_imports_another_leaf() -> None:
+    bad = leaf_to_leaf(import_graph())
+    assert not bad, f"leaves importing another leaf: {sorted(bad)}"
+
+
 def test_a_leaf_never_imports_the_entry_points() -> None:
     bad = {
         (module, imported)
@@ -145,9 +146,20 @@ def test_the_layout_test_sees_a_planted_violation(tmp_path: Path) -> None:
     (copy / "shards.py").write_text(
         (copy / "shards.py").read_text() + "\nfrom model.stp.task import StpTask\n"
     )
+    # a leaf-to-leaf import and a circle that exists only for the type checker
+    (copy / "cslstm" / "bad.py").write_text("from model.mtp.graph import MtpBatch\n")
+    (copy / "metrics.py").write_text(
+        (copy / "metrics.py").read_text()
+        + "\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+        + "    from model.results import Predictions\n"
+    )
     graph = import_graph(copy)
     assert "model.train" in graph["model.stp.bad"]
+    assert leaf_to_leaf(graph) == {("model.cslstm.bad", "model.mtp.graph")}
+    assert "model.results" in graph["model.metrics"]
     assert find_cycle(graph) is not None  # shards -> stp.task -> ... -> shards
+    del graph["model.shards"]
+    assert find_cycle(graph) is not None  # metrics -> results -> metrics, type level only
 
 
 def test_every_registered_task_loads_and_names_itself() -> None:

@@ -9,7 +9,14 @@ import torch
 
 from model.baseline import ConstantVelocity
 from model.errors import ModelError
-from model.metrics import RmseAccumulator, displacement_m, horizon_steps, weighted_mse
+from model.metrics import (
+    RmseAccumulator,
+    displacement_m,
+    horizon_steps,
+    masked_weighted_mse,
+    scaled_mse,
+    weighted_mse,
+)
 from tests.shard_factory import one_thread  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -21,6 +28,30 @@ def test_weighted_mse_by_hand() -> None:
     fut[0, 3] = torch.tensor([1.0, 2.0])  # 20 * 1 + 0.5 * 4 = 22
     fut[1, 9] = torch.tensor([-3.0, 0.0])  # 20 * 9 = 180
     assert weighted_mse(pred, fut).item() == pytest.approx((22 + 180) / 20)
+
+
+def test_masked_weighted_mse_by_hand() -> None:
+    pred = torch.zeros(2, 3, 2)
+    fut = torch.zeros(2, 3, 2)
+    fut[0, 0] = torch.tensor([1.0, 2.0])  # present: 20 * 1 + 0.5 * 4 = 22
+    fut[0, 2] = torch.tensor([100.0, 100.0])  # absent: left out
+    fut[1, 1] = torch.tensor([0.0, 4.0])  # present: 0.5 * 16 = 8
+    mask = torch.tensor([[True, True, False], [False, True, False]])
+    assert masked_weighted_mse(pred, fut, mask).item() == pytest.approx((22 + 0 + 8) / 3)
+    # every step present: the plain weighted MSE; none present: 0, not NaN
+    assert masked_weighted_mse(pred, fut, torch.ones(2, 3, dtype=torch.bool)) == weighted_mse(
+        pred, fut
+    )
+    assert masked_weighted_mse(pred, fut, torch.zeros(2, 3, dtype=torch.bool)).item() == 0.0
+
+
+def test_scaled_mse_by_hand() -> None:
+    pred = torch.zeros(1, 2, 2)
+    fut = torch.tensor([[[2.0, 3.0], [4.0, 30.0]]])
+    scale = torch.tensor([2.0, 3.0])  # errors (1, 1) and (2, 10) in units of the scale
+    assert scaled_mse(pred, fut, scale).item() == pytest.approx((2 + 104) / 2)
+    mask = torch.tensor([[True, False]])
+    assert scaled_mse(pred, fut, scale, mask).item() == pytest.approx(2.0)
 
 
 def test_lateral_errors_weigh_forty_times_longitudinal() -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
+from model.graph import collate_star_graphs
 from model.networks import GNNRNN, FutureDecoder, HistoryEncoder, InteractionEncoder
-from model.stp.graph import collate_star_graphs
 from tests.shard_factory import one_thread  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.usefixtures("one_thread")

@@ -13,7 +13,7 @@ from model.errors import ModelError
 from model.evaluate import load_run
 from model.metrics import weighted_mse
 from model.networks import GNNRNN
-from model.results import predict
+from model.predict import predict
 from model.stp.data import StarGraphLoader, StarGraphShards
 from model.stp.task import StpTask
 from model.train import train

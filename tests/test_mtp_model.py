@@ -20,7 +20,8 @@ from model.mtp.graph import collate_mtp, mtp_edge_index
 from model.mtp.network import MtpGNNRNN
 from model.mtp.task import MtpTask
 from model.plots import plot
-from model.results import Predictions, predict
+from model.predict import predict
+from model.results import Predictions
 from model.shards import shard_files
 from model.train import train
 from tests.reference.mtp_reference import mtp_edges

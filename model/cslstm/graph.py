@@ -8,7 +8,7 @@ import torch
 from torch import Tensor
 
 from model.cslstm.data import CslstmBatch
-from model.stp.graph import StarBatch, collate_star_graphs
+from model.graph import StarBatch, collate_star_graphs
 
 
 @dataclass(frozen=True)

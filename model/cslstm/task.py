@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,10 +12,11 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from model.batching import RowLoader
 from model.cslstm.data import SPLITS, CslstmSplit
 from model.cslstm.graph import MaskedStarBatch, star_batch
 from model.cslstm.scenes import plot_cslstm_scenes
-from model.metrics import LOSS_WEIGHTS
+from model.metrics import masked_weighted_mse
 from model.networks import CHANNELS, GNNRNN
 from model.results import Evaluation
 from model.shards import read_manifest, step_seconds
@@ -55,7 +56,7 @@ class CslstmData:
         raise ValueError("a batch mixes splits")
 
 
-class CslstmLoader:
+class CslstmLoader(RowLoader):
     """Batches of star graphs over build rows of one split, gathered by the native loader."""
 
     def __init__(
@@ -66,20 +67,13 @@ class CslstmLoader:
         shuffle: bool = False,
         generator: torch.Generator | None = None,
     ) -> None:
-        self.data, self.index, self.batch_size, self.shuffle = data, index, batch_size, shuffle
-        self.generator = generator
+        super().__init__(index, batch_size, shuffle, generator)
+        self.data = data
 
-    def __len__(self) -> int:
-        return (int(self.index.numel()) + self.batch_size - 1) // self.batch_size
-
-    def __iter__(self) -> Iterator[MaskedStarBatch]:
-        index = self.index
-        if self.shuffle:
-            index = index[torch.randperm(index.numel(), generator=self.generator)]
-        for start in range(0, int(index.numel()), self.batch_size):
-            rows = index[start : start + self.batch_size]
-            split, local = self.data.locate(rows.numpy())
-            yield star_batch(self.data.splits[split].batch(local), rows)
+    def collate(self, rows: Tensor) -> MaskedStarBatch:
+        """The star graphs of build rows ``rows`` (all of one split)."""
+        split, local = self.data.locate(rows.numpy())
+        return star_batch(self.data.splits[split].batch(local), rows)
 
 
 class CslstmTask(Task):
@@ -117,10 +111,7 @@ class CslstmTask(Task):
 
     def loss(self, output: Tensor, batch: MaskedStarBatch) -> Tensor:
         """The released code's weighted MSE over the future steps present (op_mask)."""
-        d2 = (output - batch.y).square()
-        per_step = LOSS_WEIGHTS[0] * d2[..., 0] + LOSS_WEIGHTS[1] * d2[..., 1]
-        mask = batch.y_mask.to(per_step.dtype)
-        return (per_step * mask).sum() / mask.sum().clamp(min=1.0)
+        return masked_weighted_mse(output, batch.y, batch.y_mask)
 
     def draw_scenes(
         self, data: CslstmData, evaluation: Evaluation, num_scenes: int, path: Path

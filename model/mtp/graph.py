@@ -7,12 +7,12 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from model.tensors import move_to
+from model.tensors import TensorRows
 from model.typing import EdgeIndex
 
 
 @dataclass(frozen=True)
-class MtpBatch:
+class MtpBatch(TensorRows):
     r"""A batch of ``B`` MTP graphs laid out as ``torch_geometric.data.Batch`` lays them out.
 
     Shapes (``V`` present nodes over the batch, ``E`` edges, ``M`` present targets):
@@ -58,10 +58,6 @@ class MtpBatch:
     def num_targets(self) -> int:
         """Number of present targets ``M``."""
         return int(self.target_index.numel())
-
-    def to(self, device: torch.device | str, non_blocking: bool = False) -> MtpBatch:
-        """The same batch with every tensor on ``device``."""
-        return move_to(self, device, non_blocking)
 
 
 def mtp_edge_index(node_slots: Tensor, hist_mask: Tensor) -> tuple[EdgeIndex, Tensor]:

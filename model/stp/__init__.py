@@ -2,7 +2,7 @@
 
 The leaf of :mod:`model.registry`'s ``stp``: :class:`model.stp.task.StpTask` reads
 ``ngsim build`` shards (:mod:`model.stp.data`), batches them as star graphs
-(:mod:`model.stp.graph`) and draws the paper's Fig. 3 (:mod:`model.stp.scenes`).
+(the core's :mod:`model.graph`) and draws the paper's Fig. 3 (:mod:`model.stp.scenes`).
 ``import model.stp`` does not import torch.
 """
 

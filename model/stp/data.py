@@ -4,12 +4,12 @@ Each fixed-size list column goes pyarrow -> numpy -> torch as one array: there i
 Python object per sample. :class:`StarGraphShards` follows the shape of a PyG dataset
 (``raw_file_names``, ``processed_file_names``, ``process()``, ``pre_transform``) but keeps
 whole-split tensors; :class:`StarGraphLoader` cuts them into batches of star graphs
-(:func:`model.stp.graph.collate_star_graphs`).
+(:func:`model.graph.collate_star_graphs`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,10 +18,11 @@ import torch
 from torch import Tensor
 
 from model.arrow import check_splits, column_codes, column_values, read_table
+from model.batching import RowLoader
 from model.errors import ModelError
+from model.graph import StarBatch, collate_star_graphs
 from model.shards import check_points, check_task, read_manifest, shard_files, step_seconds
-from model.stp.graph import StarBatch, collate_star_graphs
-from model.tensors import select_rows, split_rows
+from model.tensors import SplitRows
 from model.typing import StrPath
 
 # column -> (element type name as pyarrow prints it, width in units of the slot count or None)
@@ -30,7 +31,7 @@ _OPTIONAL = ("lc_frame", "lc_direction", "origin", "slot_lane", "slot_size")
 
 
 @dataclass(frozen=True)
-class ShardTensors:
+class ShardTensors(SplitRows):
     r"""All samples of a build as tensors, in shard order.
 
     Shapes (``N`` samples, ``S`` slots, ``T_h`` history and ``T_f`` future points):
@@ -79,14 +80,6 @@ class ShardTensors:
     def future_points(self) -> int:
         """Number of future points ``T_f``."""
         return int(self.fut.shape[1])
-
-    def split_index(self, name: str) -> Tensor:
-        """Row numbers (int64) of the samples whose ``split`` is ``name``, in shard order."""
-        return split_rows(self.split, self.split_names, name)
-
-    def select(self, index: Tensor) -> ShardTensors:
-        """The samples at ``index`` (a 1-d int64 tensor), every per-sample tensor gathered."""
-        return select_rows(self, index)
 
 
 class StarGraphShards:
@@ -235,7 +228,7 @@ def _check_columns(path: Path, schema: Any, pa: Any) -> None:
             )
 
 
-class StarGraphLoader:
+class StarGraphLoader(RowLoader):
     r"""Batches of star graphs over some samples of a build, one vectorised gather each.
 
     Args:
@@ -257,35 +250,11 @@ class StarGraphLoader:
         generator: torch.Generator | None = None,
         drop_last: bool = False,
     ) -> None:
-        if batch_size < 1:
-            raise ModelError(f"batch size must be at least 1, got {batch_size}")
+        super().__init__(index, batch_size, shuffle, generator, drop_last)
         self.data = data
-        self.index = index.to(torch.long)
-        self.batch_size = batch_size
-        self.shuffle = shuffle
-        self.generator = generator
-        self.drop_last = drop_last
 
-    @property
-    def num_samples(self) -> int:
-        """Samples per pass."""
-        if self.drop_last:
-            return len(self) * self.batch_size
-        return int(self.index.numel())
-
-    def __len__(self) -> int:
-        n = int(self.index.numel())
-        return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
-
-    def __iter__(self) -> Iterator[StarBatch]:
-        order = self.index
-        if self.shuffle:
-            order = order[torch.randperm(order.numel(), generator=self.generator)]
-        for b in range(len(self)):
-            rows = order[b * self.batch_size : (b + 1) * self.batch_size]
-            yield collate_star_graphs(
-                self.data.hist[rows], self.data.hist_mask[rows], self.data.fut[rows], rows
-            )
-
-    def __repr__(self) -> str:
-        return f"{self.__class__.__name__}({self.index.numel()}, batch_size={self.batch_size})"
+    def collate(self, rows: Tensor) -> StarBatch:
+        """The star graphs of the samples at ``rows``."""
+        return collate_star_graphs(
+            self.data.hist[rows], self.data.hist_mask[rows], self.data.fut[rows], rows
+        )

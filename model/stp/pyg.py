@@ -14,8 +14,8 @@ import torch
 from torch_geometric.data import Data, Dataset
 
 from model.errors import ModelError
+from model.graph import star_edge_index
 from model.stp.data import StarGraphShards
-from model.stp.graph import star_edge_index
 from model.typing import StrPath
 
 
