@@ -69,6 +69,19 @@ def test_loader_visits_each_sample_once_and_reproducibly(build: Path) -> None:
     assert batch.x.shape[0] == int(data.hist_mask[index[:7]].sum())
 
 
+def test_the_tensor_base_gathers_joins_and_moves_every_tensor_field(build: Path) -> None:
+    data = StarGraphShards(build).data
+    both = data.select(torch.tensor([2, 0])).concat(data.select(torch.tensor([5])))
+    for name in ("hist", "hist_mask", "fut", "slot_ids", "target_id", "frame", "split"):
+        assert torch.equal(getattr(both, name), getattr(data, name)[[2, 0, 5]])
+    assert (both.split_names, both.history_step_s) == (data.split_names, data.history_step_s)
+    name = data.split_names[int(data.split[0])]
+    expected = [k for k, row in enumerate([2, 0, 5]) if data.split[row] == data.split[0]]
+    assert both.split_index(name).tolist() == expected
+    moved = both.to("meta")
+    assert moved.hist.device.type == "meta" and moved.split_names == data.split_names
+
+
 class _Rows(RowLoader):
     """The base loader with the rows themselves as the batch."""
 

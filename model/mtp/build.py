@@ -12,7 +12,7 @@ from torch import Tensor
 
 from model.arrow import check_splits, column_codes, column_tensor, recode
 from model.errors import ModelError
-from model.mtp.checks import _OPTIONAL, _REQUIRED, _check_columns, _check_values
+from model.mtp.checks import OPTIONAL_COLUMNS, REQUIRED_COLUMNS, check_columns, check_values
 from model.mtp.tensors import NUM_CENTRES, NUM_SLOTS, NUM_TARGETS, MtpTensors
 from model.shards import (
     check_points,
@@ -81,16 +81,16 @@ class MtpBuild:
                 schema = parquet.schema_arrow
             except (OSError, pa.ArrowException) as exc:
                 raise ModelError(f"{path}: cannot read as Parquet ({exc})") from None
-            this = _check_columns(path, schema, pa)
+            this = check_columns(path, schema, pa)
             if shape is not None and this != shape:
                 raise ModelError(f"{path}: (nodes, history, future) {this}, earlier {shape}")
             shape = this
             self._files.append(parquet)
-            self.columns = [c for c in (*_REQUIRED, *_OPTIONAL) if c in schema.names]
+            self.columns = [c for c in (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS) if c in schema.names]
             for g in range(parquet.num_row_groups):
                 table = self._read_group(f, g, (*_INDEX_COLUMNS, *_CHECK_COLUMNS))
                 nodes = this[0]
-                _check_values(
+                check_values(
                     path,
                     column_tensor(table, "hist_mask", np.bool_, nodes),
                     column_tensor(table, "fut_mask", np.bool_, NUM_TARGETS),

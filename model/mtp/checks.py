@@ -12,7 +12,7 @@ from torch import Tensor
 from model.errors import ModelError
 from model.mtp.tensors import NUM_CENTRES, NUM_SLOTS, NUM_TARGETS
 
-_REQUIRED = (
+REQUIRED_COLUMNS = (
     "segment",
     "ego_id",
     "frame",
@@ -24,15 +24,15 @@ _REQUIRED = (
     "fut_mask",
     "node_slots",
 )
-_OPTIONAL = ("node_role", "origin", "node_lane", "node_size")
+OPTIONAL_COLUMNS = ("node_role", "origin", "node_lane", "node_size")
 
 
-def _check_columns(path: Path, schema: Any, pa: Any) -> tuple[int, int, int]:
+def check_columns(path: Path, schema: Any, pa: Any) -> tuple[int, int, int]:
     """(N, T_h, T_f) from the schema; a ModelError naming file and column when it is off."""
-    for name in _REQUIRED:
+    for name in REQUIRED_COLUMNS:
         if name not in schema.names:
             raise ModelError(f"{path}: column {name} is missing (docs/mtp.md, Arrays)")
-    for name in (*_REQUIRED[4:], *_OPTIONAL):
+    for name in (*REQUIRED_COLUMNS[4:], *OPTIONAL_COLUMNS):
         if name in schema.names and not pa.types.is_fixed_size_list(schema.field(name).type):
             raise ModelError(
                 f"{path}, column {name}: expected a fixed-size list, got {schema.field(name).type}"
@@ -63,7 +63,7 @@ def _check_columns(path: Path, schema: Any, pa: Any) -> tuple[int, int, int]:
     return n, hist_width // (2 * n), fut_width // (2 * NUM_TARGETS)
 
 
-def _check_values(
+def check_values(
     where: Path, hist_mask: Tensor, fut_mask: Tensor, node_slots: Tensor, first_row: int
 ) -> None:
     """The invariants the graph and the loss rely on, row numbers (from ``first_row``) named."""

@@ -1,8 +1,11 @@
 r"""Loading ``ngsim build --task mtp`` shards (docs/mtp.md, "Arrays") straight into tensors.
 
 As :mod:`model.stp.data` does for STP: each fixed-size list column goes pyarrow -> numpy ->
-torch as one array, with no Python object per sample; :class:`MtpLoader` cuts the
-whole-build tensors into batches of graphs (:func:`model.mtp.graph.collate_mtp`).
+torch as one array, with no Python object per sample (:mod:`model.mtp.build` reads, checked
+by :mod:`model.mtp.checks`, into :class:`model.mtp.tensors.MtpTensors`); here
+:class:`MtpLoader` cuts whole-build tensors into batches of graphs
+(:func:`model.mtp.graph.collate_mtp`) and :class:`MtpChunkLoader` does so chunk by chunk.
+The names of those modules stay importable from this one.
 """
 
 from __future__ import annotations
