@@ -1,8 +1,9 @@
-"""The real combined-CSV rows in ../shared/data/real/, checked against a csv-module reading."""
+"""The real combined-CSV rows in tests/data/real/, checked against a csv-module reading."""
 
 from __future__ import annotations
 
 import csv
+import hashlib
 from collections import defaultdict
 from pathlib import Path
 
@@ -11,12 +12,11 @@ import pytest
 
 from ngsim_pipeline.ingest import load_tracks
 
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
-FILE = REAL / "peachtree-combined-10000.csv"
-
-pytestmark = pytest.mark.skipif(
-    not FILE.exists(), reason=f"real NGSIM rows not present ({FILE} is outside a fresh clone)"
-)
+# Shipped with the repository (source and licence in tests/data/real/README.md).
+# (found from this file's tests/ folder, wherever in it the module lies)
+TESTS = next(p for p in Path(__file__).resolve().parents if p.name == "tests")
+FILE = TESTS / "data" / "real" / "peachtree-combined-10000.csv"
+SHA256 = "a311ba2d93d7b9c27c87e5f528b8658dabbbafc27086c2d1d75bc07311968cdb"
 
 
 def _number(text: str) -> float:
@@ -59,13 +59,13 @@ def test_recordings_named_in_time_order(independent, loaded):
         assert by_name[name]["lanes"] == sorted({int(r["Lane_ID"]) for r in rows})
         assert by_name[name]["first_frame"] == min(int(r["Frame_ID"]) for r in rows)
         assert by_name[name]["conflicting_rows"] == 0
-    assert sorted(r["vehicles"] for r in by_name.values()) == [95, 134]  # README facts
+    assert sorted(r["vehicles"] for r in by_name.values()) == [95, 134]  # tests/data/real/README.md
 
 
 def test_ids_reused_across_recordings_stay_apart(independent, loaded):
     con, _ = loaded
     repeated = {k for k, n in independent["pairs"].items() if n > 1}
-    assert len(repeated) == 24  # README facts
+    assert len(repeated) == 24  # tests/data/real/README.md
     n = con.execute(
         "select count(*) from (select vehicle_id, frame_id from tracks"
         " group by all having count(distinct segment) = 2)"
@@ -96,3 +96,7 @@ def test_every_value_matches_the_csv_module(independent, loaded):
     assert [tuple(float(v) for v in row) for row in got] == expected
     # "1,156" and "9,999.99" were quoted with thousands separators in the file.
     assert con.execute("select count(*) from tracks where total_frames = 1156").fetchone()[0] > 0
+
+
+def test_the_file_is_the_one_its_readme_names():
+    assert hashlib.sha256(FILE.read_bytes()).hexdigest() == SHA256

@@ -1,4 +1,5 @@
-"""The README's "Load a build" one-liners, run as written, and the metadata every shard carries."""
+"""The docs' "Load a build" one-liners (docs/output.md), run as written, and the metadata every
+shard carries."""
 
 from __future__ import annotations
 
@@ -19,12 +20,12 @@ from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
 from tests.test_build_cli import case_tracks, write_segment_csv
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent / "docs" / "output.md"
 
 
 def section_code(title: str) -> str:
-    """The Python blocks of one README section, joined."""
-    text = README.read_text(encoding="utf-8")
+    """The Python blocks of one section of the page, joined."""
+    text = PAGE.read_text(encoding="utf-8")
     body = text.split(f"\n## {title}\n", 1)[1].split("\n## ", 1)[0]
     return "\n".join(re.findall(r"```python\n(.*?)```", body, flags=re.S))
 
@@ -40,7 +41,7 @@ def build_dir(tmp_path_factory) -> Path:
     return out
 
 
-def test_readme_load_a_build_runs_as_written(build_dir: Path, monkeypatch) -> None:
+def test_docs_load_a_build_runs_as_written(build_dir: Path, monkeypatch) -> None:
     code = section_code("Load a build")
     assert "pd.read_parquet" in code and "duckdb.sql" in code
     manifest = json.loads((build_dir / "manifest.json").read_text())
@@ -48,7 +49,7 @@ def test_readme_load_a_build_runs_as_written(build_dir: Path, monkeypatch) -> No
     assert samples > 0
     monkeypatch.chdir(build_dir.parent)
     scope: dict = {}
-    exec(compile(code, "README.md", "exec"), scope)
+    exec(compile(code, str(PAGE), "exec"), scope)
     assert len(scope["frame"]) == samples
     assert scope["lazy"].collect().height == samples
     assert scope["dataset"].count_rows() == samples

@@ -1,5 +1,5 @@
 """The STP shards as a PyG Dataset: items match the shard rows, a stock DataLoader batches
-them as the project's loader does, and the README's user model trains on them."""
+them as the project's loader does, and the user model of docs/models.md trains on them."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from tests.shard_factory import (
 )
 
 pytestmark = pytest.mark.usefixtures("one_thread")
-README = Path(__file__).parent.parent / "README.md"
+PAGE = next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent / "docs" / "models.md"
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +70,10 @@ def test_a_stock_dataloader_batches_as_the_project_loader(build: Path) -> None:
         StpDataset(build, split="dev")
 
 
-def test_the_readme_user_model_trains(tmp_path: Path) -> None:
+def test_the_docs_user_model_trains(tmp_path: Path) -> None:
     build = write_build(tmp_path / "b", num_targets=8, samples_per_target=12, seed=1)
-    text = README.read_text(encoding="utf-8")
-    section = text[text.index("### Your own PyG model on a build") :]
+    text = PAGE.read_text(encoding="utf-8")
+    section = text[text.index("## Your own PyG model on a build") :]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     assert code.count("\n") <= 16  # about ten lines of training
     namespace: dict = {}

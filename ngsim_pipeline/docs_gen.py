@@ -1,0 +1,216 @@
+"""The generated parts of the docs: shard and tracks schemas, Parquet metadata, SQL relations.
+
+Each page keeps its generated tables between ``<!-- generated: NAME -->`` and
+``<!-- end generated -->``; ``python docs/generate.py`` rewrites them and
+``tests/docs/test_generated.py`` fails when a page and the code disagree.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pyarrow as pa
+
+# The one place the schemas are read from (re-point this import when they move).
+from ngsim_pipeline import shards as schemas
+from ngsim_pipeline.params import PRESETS, BuildParams
+from ngsim_pipeline.sql_files import pipeline_relations
+
+_BLOCK = re.compile(r"(<!-- generated: ([a-z0-9-]+) -->\n)(.*?)(<!-- end generated -->)", re.S)
+
+# Unit and meaning of every column, per file kind; a test fails when a schema gains a
+# column this does not describe (or loses one it does).
+COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
+    "stp": {
+        "segment": ("", "the recording, e.g. `us-101/0750am-0805am`"),
+        "target_id": ("", "slot 0's vehicle id"),
+        "frame": ("frame (0.1 s)", "the current frame `t`"),
+        "lc_frame": ("frame (0.1 s)", "the target's lane-change frame"),
+        "lc_direction": ("", "`left` or `right`"),
+        "split": ("", "`train`, `val` (or `test`)"),
+        "slot_ids": ("", "vehicle id per slot 0-8, 0 = empty"),
+        "hist": ("ft", "history `[slot, step, xy]`, relative to the target at `t`, 0 = empty"),
+        "hist_mask": ("", "which slots are present"),
+        "fut": ("ft", "the target's future `[step, xy]`, relative to the target at `t`"),
+        "origin": ("ft", "the target's absolute `local_x, local_y` at `t`"),
+        "slot_lane": ("", "lane of each slot's vehicle at `t`, 0 = empty"),
+        "slot_size": ("ft", "`[slot, (length, width)]`, 0 = empty"),
+        "n_neighbours": ("", "non-empty slots 1-8"),
+    },
+    "mtp": {
+        "segment": ("", "the recording"),
+        "ego_id": ("", "node 0's vehicle id"),
+        "frame": ("frame (0.1 s)", "the current frame `t`"),
+        "split": ("", "`train`, `val` (or `test`)"),
+        "node_ids": ("", "vehicle id per node, 0 = empty"),
+        "node_role": ("", "0 ego, 1 target, 2 surrounding, -1 empty"),
+        "hist": ("ft", "history `[node, step, xy]`, relative to the ego at `t`"),
+        "hist_mask": ("", "which nodes are present"),
+        "fut": ("ft", "`[target place 1-8, step, xy]`, relative to the ego, 0 = empty"),
+        "fut_mask": ("", "which target places hold a target"),
+        "node_slots": ("", "per centre (ego, targets 1-8): node index of its slots 1-8, -1 none"),
+        "origin": ("ft", "the ego's absolute `local_x, local_y` at `t`"),
+        "node_lane": ("", "lane at `t`, 0 = empty"),
+        "node_size": ("ft", "`[node, (length, width)]`, 0 = empty"),
+        "n_targets": ("", "target places filled"),
+        "n_surrounding": ("", "surrounding nodes kept"),
+        "surrounding_dropped": ("", "surrounding vehicles beyond `mtp_max_surrounding`"),
+    },
+    "cslstm": {
+        "ds_id": ("", "the recording's dataset id, 1-6"),
+        "vehicle_id": ("", "the vehicle"),
+        "frame": ("frame (0.1 s)", "the row's frame"),
+        "local_x": ("ft", "lateral position, float32"),
+        "local_y": ("ft", "position along the road, float32"),
+        "lane_id": ("", "the lane, capped at 6 on US-101"),
+        "lat_maneuver": ("", "1 keep, 2 left, 3 right"),
+        "lon_maneuver": ("", "1 normal, 2 braking"),
+        "grid": ("", "vehicle id per grid cell (3 lanes x 13 cells), 0 = empty"),
+        "split": ("", "`train`, `val` or `test`"),
+    },
+    "cslstm-tracks": {
+        "split": ("", "`train`, `val` or `test`"),
+        "ds_id": ("", "the recording's dataset id"),
+        "vehicle_id": ("", "the vehicle"),
+        "frames": ("frame (0.1 s)", "every frame of the vehicle, ascending"),
+        "x": ("ft", "`local_x` per frame, float32"),
+        "y": ("ft", "`local_y` per frame, float32"),
+    },
+}
+
+# Meaning of each key-value metadata entry every shard file carries.
+METADATA: dict[str, str] = {
+    "ngsim.schema_version": "version of the shard columns and the manifest",
+    "ngsim.task": "`stp`, `mtp` or `cslstm`",
+    "ngsim.units": "unit of every position and size",
+    "ngsim.source_rate_hz": "rows per second of the source (frames are 0.1 s apart)",
+    "ngsim.history_frames": "`history_frames`: the history spans `t - this .. t`",
+    "ngsim.history_step_frames": "`history_step_frames`: one history point every this many",
+    "ngsim.history_points": "history points per vehicle",
+    "ngsim.future_frames": "`future_frames`: the future spans `t + 1 .. t + this`",
+    "ngsim.future_step_frames": "`future_step_frames`: one future point every this many",
+    "ngsim.future_points": "future points per vehicle",
+    "ngsim.params_sha256": "sha256 of the build's parameters, as the manifest's `params_sha256`",
+}
+
+
+def schema_of(kind: str, params: BuildParams) -> pa.Schema:
+    """The Arrow schema of one file kind (`stp`, `mtp`, `cslstm`, `cslstm-tracks`)."""
+    if kind == "stp":
+        return schemas.stp_schema(params)
+    if kind == "mtp":
+        return schemas.mtp_schema(params)
+    if kind == "cslstm":
+        return schemas.cslstm_schema(params)
+    if kind == "cslstm-tracks":
+        return schemas.cslstm_tracks_schema()
+    raise ValueError(f"unknown file kind {kind!r}")
+
+
+def type_text(kind: pa.DataType) -> str:
+    """An Arrow type as the docs write it: `float32[288]`, `list<int32>`, `string`."""
+    if pa.types.is_fixed_size_list(kind):
+        return f"{type_text(kind.value_type)}[{kind.list_size}]"
+    if pa.types.is_list(kind):
+        return f"list<{type_text(kind.value_type)}>"
+    return {"bool": "bool"}.get(str(kind), str(kind))
+
+
+def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def schema_table(kind: str, preset: str) -> str:
+    """One file kind's columns at a preset: name, Arrow type, unit, meaning."""
+    schema = schema_of(kind, PRESETS[preset])
+    described = COLUMNS[kind]
+    rows = []
+    for field in schema:
+        unit, meaning = described[field.name]
+        rows.append((f"`{field.name}`", f"`{type_text(field.type)}`", unit, meaning))
+    return _table(("column", "type", "unit", "meaning"), rows)
+
+
+def metadata_table() -> str:
+    """The Parquet key-value metadata of every shard, with the paper preset's values."""
+    values = schemas.shard_metadata(PRESETS["paper"])
+    rows = []
+    for key, value in values.items():
+        shown = "(64 hex digits)" if key.endswith("sha256") else f"`{value}`"
+        rows.append((f"`{key}`", shown, METADATA[key]))
+    return _table(("key", "paper preset", "meaning"), rows)
+
+
+def _grain(header: str) -> str:
+    """What one row is, from a SQL header's `one row per ...` sentence (joined where it wraps)."""
+    lines = header.splitlines()
+    for k, line in enumerate(lines):
+        at = line.find("one row")
+        if at < 0:
+            continue
+        text = line[at:]
+        for more in lines[k + 1 :]:  # a sentence wrapped over the next lines
+            if re.search(r"[.;:]\s*$|; ", text) or not more or more[0].isupper():
+                break
+            text += " " + more
+        text = re.split(r"; |: |\.\s|\.$", text, maxsplit=1)[0]
+        return text.removeprefix("one row per ").removeprefix("one row").strip() or "(one row)"
+    return ""
+
+
+def _kind(relation) -> str:
+    if relation.streamed_by:
+        return "streamed by " + ", ".join(f"`${p}`" for p in relation.streamed_by)
+    if relation.is_view:
+        return "view"
+    if relation.is_inspected_as_view:
+        return "table (a view in `inspect.duckdb`)"
+    return "table"
+
+
+def relations_table() -> str:
+    """Every relation of `sql/`, in run order: file, tasks, grain, parameters, how it is kept."""
+    rows = []
+    for relation in pipeline_relations():
+        params = ", ".join(f"`{p}`" for p in relation.parameters) or "none"
+        rows.append(
+            (
+                f"`{relation.name}`",
+                f"`{relation.path.parent.name}/{relation.path.name}`",
+                ", ".join(relation.tasks),
+                _grain(relation.header),
+                params,
+                _kind(relation),
+            )
+        )
+    return _table(("relation", "file", "tasks", "one row per", "parameters", "kept as"), rows)
+
+
+def generated_blocks() -> dict[str, str]:
+    """Every generated block of the docs (except the CLI's), by name."""
+    return {
+        "stp-schema": schema_table("stp", "paper"),
+        "mtp-schema": schema_table("mtp", "paper-mtp"),
+        "cslstm-schema": schema_table("cslstm", "cslstm"),
+        "cslstm-tracks-schema": schema_table("cslstm-tracks", "cslstm"),
+        "shard-metadata": metadata_table(),
+        "relations": relations_table(),
+    }
+
+
+def fill(text: str, blocks: dict[str, str]) -> str:
+    """A page with each of its generated blocks replaced by the current content."""
+
+    def one(match: re.Match) -> str:
+        name = match.group(2)
+        content = blocks.get(name, match.group(3))
+        return f"{match.group(1)}{content}{match.group(4)}"
+
+    return _BLOCK.sub(one, text)
+
+
+def block_names(text: str) -> list[str]:
+    """The names of a page's generated blocks, in order."""
+    return [match.group(2) for match in _BLOCK.finditer(text)]
