@@ -38,3 +38,9 @@ nav:
   - Guarantees: guarantees.md
   - Adding a task: adding-a-task.md
   - Changelog: changelog.md
+# Broken links and anchors fail `mkdocs build --strict`.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn

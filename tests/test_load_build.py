@@ -20,7 +20,11 @@ from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
 from tests.test_build_cli import case_tracks, write_segment_csv
 
-PAGE = next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent / "docs" / "output.md"
+PAGE = (
+    next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent
+    / "docs"
+    / "output.md"
+)
 
 
 def section_code(title: str) -> str:

@@ -22,7 +22,11 @@ from tests.shard_factory import (
 )
 
 pytestmark = pytest.mark.usefixtures("one_thread")
-PAGE = next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent / "docs" / "models.md"
+PAGE = (
+    next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent
+    / "docs"
+    / "models.md"
+)
 
 
 @pytest.fixture(scope="module")
