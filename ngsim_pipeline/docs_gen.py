@@ -113,7 +113,9 @@ def type_text(kind: pa.DataType) -> str:
         return f"{type_text(kind.value_type)}[{kind.list_size}]"
     if pa.types.is_list(kind):
         return f"list<{type_text(kind.value_type)}>"
-    return {"bool": "bool"}.get(str(kind), str(kind))
+    return {"float": "float32", "double": "float64", "halffloat": "float16"}.get(
+        str(kind), str(kind)
+    )
 
 
 def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
@@ -122,9 +124,9 @@ def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def schema_table(kind: str, preset: str) -> str:
-    """One file kind's columns at a preset: name, Arrow type, unit, meaning."""
-    schema = schema_of(kind, PRESETS[preset])
+def schema_table(kind: str, preset: str | BuildParams) -> str:
+    """One file kind's columns at a preset (a name or parameters): name, type, unit, meaning."""
+    schema = schema_of(kind, PRESETS[preset] if isinstance(preset, str) else preset)
     described = COLUMNS[kind]
     rows = []
     for field in schema:
