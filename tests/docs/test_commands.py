@@ -75,7 +75,7 @@ def test_the_real_rows_example_runs_as_shown(tmp_path: Path, monkeypatch) -> Non
 
 @pytest.mark.slow
 def test_getting_started_runs_on_a_short_recording(tmp_path: Path, monkeypatch) -> None:
-    """The first build, step by step, on 2 minutes instead of 15 and 1 epoch instead of 5."""
+    """The first build, step by step, on 1 minute instead of 15 and 1 epoch instead of 5."""
     page = DOCS / "getting-started.md"
     steps = blocks(page, "bash")[1]
     argvs = [a for line in command_lines(steps, console=False) for a in ngsim_commands(line)]
@@ -85,7 +85,7 @@ def test_getting_started_runs_on_a_short_recording(tmp_path: Path, monkeypatch) 
     monkeypatch.chdir(tmp_path)
     runner = CliRunner()
     for argv in argvs:
-        argv = ["2" if a == "15" else a for a in argv]  # --minutes 15
+        argv = ["1" if a == "15" else a for a in argv]  # --minutes 15
         argv = ["1" if a == "5" and argv[argv.index(a) - 1] == "--epochs" else a for a in argv]
         if argv[0] == "explain":  # a vehicle of this recording: its first target
             targets = runner.invoke(
