@@ -6,7 +6,7 @@ import re
 import shlex
 from pathlib import Path
 
-ROOT = next(p for p in Path(__file__).resolve().parents if p.name == "tests").parent
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
 

@@ -1,5 +1,6 @@
 """The hand-made CS-LSTM cases (tests/support/cslstm_cases.py) against the plain-Python
-reference and against the SQL build; one neighbour case also through a real build and the native loader."""
+reference and against the SQL build; one neighbour case also through a real build and the
+native loader."""
 
 from __future__ import annotations
 
