@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli._console import console, user_errors
+from cli._console import console, err_console, user_errors
 
 app = typer.Typer()
 
@@ -24,13 +24,24 @@ def main(
     ] = None,
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    other_build: Annotated[
+        bool,
+        typer.Option(
+            "--other-build", help="Evaluate on a build other than the one the runs recorded."
+        ),
+    ] = False,
 ) -> None:
     """RMSE in metres at 1-5 s for each run (best epoch), side by side, with the baseline."""
     with user_errors():
         from model.evaluate import evaluate
 
-        result = evaluate(runs, data, split, device=device)
+        result = evaluate(runs, data, split, device=device, other_build=other_build, note=print_note)
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2, sort_keys=True))
     else:
         console.print(result.to_rich())
+
+
+def print_note(text: str) -> None:
+    """A note on the build, on stderr (so ``--json`` stays one JSON document)."""
+    err_console.print(f"note: {text}", highlight=False, soft_wrap=True)

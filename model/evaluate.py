@@ -7,11 +7,13 @@ batches, the networks and the baseline (:class:`model.task.Task`); the metric is
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from model.build_digest import build_digest, check_build_digest
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
@@ -58,6 +60,8 @@ def evaluate(
     device: str = "cpu",
     baseline: bool = True,
     threads: int = 1,
+    other_build: bool = False,
+    note: Callable[[str], None] | None = None,
 ) -> Evaluation:
     """The task's table of each run (best epoch) and of its baseline on one build.
 
@@ -69,8 +73,13 @@ def evaluate(
         device: ``cpu`` or ``cuda``.
         baseline: Add the baseline's row (constant velocity).
         threads: CPU threads for torch (0: torch's default).
+        other_build: Evaluate on a build other than the runs' own on purpose (a build
+            whose digest differs from the one a run recorded is refused otherwise).
+        note: Called once with each note on the builds (a run without a digest...).
     """
-    return evaluate_with_data(runs, data_dir, split, batch_size, device, baseline, threads)[0]
+    return evaluate_with_data(
+        runs, data_dir, split, batch_size, device, baseline, threads, other_build, note
+    )[0]
 
 
 def evaluate_with_data(
@@ -81,6 +90,8 @@ def evaluate_with_data(
     device: str = "cpu",
     baseline: bool = True,
     threads: int = 1,
+    other_build: bool = False,
+    note: Callable[[str], None] | None = None,
 ) -> tuple[Evaluation, TaskData, Task]:
     """:func:`evaluate`, also returning the loaded build and its task (for the plots)."""
     dev = resolve_device(device)
@@ -101,6 +112,12 @@ def evaluate_with_data(
             raise ModelError(
                 f"{path}: a {cfg['task']!r} run, but {data_dir} is a {task.name} build"
             )
+    # [digest] the build each run recorded, or a one-line refusal naming both
+    digest = build_digest(data_dir)
+    for path, cfg in configs:
+        said = check_build_digest(path, cfg.get("build_digest"), digest, data_dir, other_build)
+        if said is not None and note is not None:
+            note(said)
     loaded = [(path, *load_run(path, dev)) for path, _ in configs]
     data = task.load(Path(data_dir))
     split = choose_split(data, split)
@@ -137,5 +154,6 @@ def evaluate_with_data(
         task.num_targets(data, index),
         HORIZONS_S,
         results,
+        build_digest=digest,
     )
     return evaluation, data, task

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from model.errors import ModelError
@@ -168,6 +168,8 @@ def plot(
     split: str | None = None,
     num_scenes: int = 4,
     device: str = "cpu",
+    other_build: bool = False,
+    note: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Write ``boxes.png``, ``scenes.png`` and ``curves.png`` (those in ``kinds``) to ``out_dir``.
 
@@ -179,6 +181,9 @@ def plot(
         split: The split to draw from (default: ``test`` if present, else ``val``).
         num_scenes: Panels in ``scenes.png``.
         device: ``cpu`` or ``cuda``.
+        other_build: Draw from a build other than the runs' own on purpose
+            (:func:`model.build_digest.check_build_digest`).
+        note: Called once with each note on the builds.
     """
     kinds = list(dict.fromkeys(kinds))
     unknown = [k for k in kinds if k not in KINDS]
@@ -201,7 +206,9 @@ def plot(
     if "curves" in kinds and runs:
         written.append(plot_curves(runs, out / f"{task.plot_prefix}curves.png"))
     if "boxes" in kinds or "scenes" in kinds:
-        ev, data, task = evaluate_with_data(list(runs), data_dir, split, device=device)
+        ev, data, task = evaluate_with_data(
+            list(runs), data_dir, split, device=device, other_build=other_build, note=note
+        )
         if "boxes" in kinds:
             written.append(plot_boxes(ev, out / f"{task.plot_prefix}boxes.png"))
         if "scenes" in kinds:

@@ -121,6 +121,7 @@ class Evaluation:
     num_targets: int
     horizons_s: tuple[int, ...]
     results: list[ModelResult]
+    build_digest: dict[str, Any] | None = None  # model.build_digest.build_digest of the build
 
     def as_dict(self) -> dict[str, Any]:
         """A JSON-able summary (no per-target arrays)."""
@@ -132,6 +133,7 @@ class Evaluation:
             "num_targets": self.num_targets,
             "horizons_s": list(self.horizons_s),
             "unit": "m",
+            "build_digest": self.build_digest,
             "results": [
                 {
                     "label": r.label,

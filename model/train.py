@@ -20,6 +20,8 @@ from typing import Any
 
 import torch
 
+from model import distributed
+from model.build_digest import build_digest
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
@@ -159,6 +161,9 @@ def train(
     if how.offset_baseline:
         task_options = {**task_options, **leaf.offset_options}
     dev = resolve_device(device)
+    # [ddp] under torchrun: this rank's device and process group; only rank 0 prints
+    ranks = distributed.setup(dev)
+    dev, console = ranks.device, console if ranks.is_main else None
     run = Path(out)
     data = leaf.load(data_dir)
     train_index, val_index = data.split_index("train"), data.split_index("val")
@@ -183,7 +188,8 @@ def train(
     torch.manual_seed(seed)
     net = wrap(how, leaf, leaf.network(model, data.future_points, task_options), stats).to(dev)
     optimizer = torch.optim.Adam(net.parameters(), lr=lr)
-    train_loader = leaf.batches(data, train_index, batch_size, shuffle=True)
+    # [ddp] this rank's part of each global batch (the task's own loader with one process)
+    train_loader = distributed.batches(leaf, data, train_index, batch_size, ranks)
     schedule = scheduler(how, optimizer, epochs * len(train_loader))
     config = {
         **asdict(
@@ -211,6 +217,8 @@ def train(
         ),
         **task_options,
         **recipe_config(how),
+        **distributed.config(ranks),  # [ddp] world_size
+        "build_digest": build_digest(data_dir),  # [digest] what evaluate and plot check
     }
 
     last_path, best_path = run / "last.pt", run / "best.pt"
@@ -222,10 +230,12 @@ def train(
         # the schedule is a function of the step: an interrupted run resumes on it exactly;
         # one resumed with more --epochs goes on along the schedule stretched to them
         fast_forward(schedule, start * len(train_loader))
-    run.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(json.dumps(config, indent=2, sort_keys=True) + "\n", run / "config.json")
-    if stats is not None:
-        stats.save(run / STATS_FILE)
+    train_net = distributed.wrap(net, ranks)  # [ddp] the training forward; net for the rest
+    if ranks.is_main:  # [ddp] rank 0 alone writes the run folder
+        run.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(json.dumps(config, indent=2, sort_keys=True) + "\n", run / "config.json")
+        if stats is not None:
+            stats.save(run / STATS_FILE)
 
     def say(text: str) -> None:
         if console is not None:
@@ -267,19 +277,20 @@ def train(
                         batch = next(batches).to(dev, non_blocking=True)
                         data_s += time.perf_counter() - t_data
                         optimizer.zero_grad(set_to_none=True)
-                        loss = recipe_loss(how, leaf, net, leaf.forward(net, batch), batch)
-                        loss.backward()
+                        output = leaf.forward(train_net, batch)  # [ddp] train_net
+                        loss = recipe_loss(how, leaf, net, output, batch)
+                        # [ddp] the gradient and figures of the whole global batch
+                        step = distributed.backward(loss, batch, leaf, train_loader, ranks)
                         if grad_clip > 0:
                             torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
                         optimizer.step()
                         if schedule is not None:
                             schedule.step()
                         # float() syncs a GPU each step; the running loss is what progress shows
-                        w = leaf.weight(batch)
-                        loss_sum += float(loss.detach()) * w
-                        weight += w
-                        seen += batch.num_graphs
-                        targets_seen += batch.num_targets
+                        loss_sum += float(step.loss) * step.weight
+                        weight += step.weight
+                        seen += step.samples
+                        targets_seen += step.targets
                         rate = seen / (time.perf_counter() - t0)
                         progress.update(bar, advance=1, loss=loss_sum / weight, rate=rate)
                 # a loader that reads chunks holds its last one until the iterator goes
@@ -302,24 +313,26 @@ def train(
                 improved = row[last_key] < best_rmse
                 if improved:
                     best_rmse, best_epoch = row[last_key], epoch
+                if improved and ranks.is_main:  # [ddp] rank 0 alone writes
                     save_atomic(
                         {"model": net.state_dict(), "epoch": epoch, "config": config}, best_path
                     )
                 # last.pt first: metrics.csv is rewritten from its history, so they never disagree
-                save_atomic(
-                    {
-                        "model": net.state_dict(),
-                        "optimizer": optimizer.state_dict(),
-                        "rng": torch.get_rng_state(),
-                        "epoch": epoch,
-                        "history": history,
-                        "best_epoch": best_epoch,
-                        "best_val_rmse_m": best_rmse,
-                        "config": config,
-                    },
-                    last_path,
-                )
-                write_text_atomic(metrics_csv(history, METRIC_FIELDS), run / "metrics.csv")
+                if ranks.is_main:  # [ddp] rank 0 alone writes
+                    save_atomic(
+                        {
+                            "model": net.state_dict(),
+                            "optimizer": optimizer.state_dict(),
+                            "rng": torch.get_rng_state(),
+                            "epoch": epoch,
+                            "history": history,
+                            "best_epoch": best_epoch,
+                            "best_val_rmse_m": best_rmse,
+                            "config": config,
+                        },
+                        last_path,
+                    )
+                    write_text_atomic(metrics_csv(history, METRIC_FIELDS), run / "metrics.csv")
                 elapsed = time.perf_counter() - run_started
                 left = elapsed / (epoch - start) * (epochs - epoch)
                 per_target = ""
