@@ -42,6 +42,8 @@ def main(
 
     The build's manifest says its task: an MTP build (`ngsim build --task mtp`) trains the
     GR network that predicts every target of a sample at once (the paper's Table II).
+    On several processes: `torchrun --standalone --nproc-per-node=N --no-python ngsim train
+    ...` (gloo on the CPU, nccl on GPUs); the same global --batch-size and order as one.
     """
     with user_errors():
         from model.train import train
