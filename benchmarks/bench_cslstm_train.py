@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import resource
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -239,7 +240,7 @@ def main() -> None:
                 case=f"CS-LSTM(M) epoch ({len(split):,} samples)",
                 floor_s=len(split) / released["per_s"],
                 measured_s=epoch_s,
-                peak_mb=0.0,
+                peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                 goal=f"data < {100 * GOAL_DATA_SHARE:g} % of the epoch",
                 met=native["data_share"] < GOAL_DATA_SHARE,
             )
