@@ -35,7 +35,9 @@ def main(
     with user_errors():
         from model.evaluate import evaluate
 
-        result = evaluate(runs, data, split, device=device, other_build=other_build, note=print_note)
+        result = evaluate(
+            runs, data, split, device=device, other_build=other_build, note=print_note
+        )
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2, sort_keys=True))
     else:
