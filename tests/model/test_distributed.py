@@ -25,6 +25,7 @@ from ngsim_pipeline.params import CSLSTM_PRESET
 from ngsim_pipeline.synth import synthesize
 
 SEED = 3
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,7 @@ def _batch_size(n: int) -> int:
 
 
 def _torchrun(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path.cwd())}
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     command = [sys.executable, "-m", "torch.distributed.run", "--standalone"]
     command += ["--nproc-per-node=2", *args]
     return subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
@@ -69,7 +70,7 @@ def test_two_processes_see_disjoint_parts_and_train_as_one(tiny: Path, tmp_path:
         str(tmp_path),
         str(batch_size),
         str(SEED),
-        cwd=Path.cwd(),
+        cwd=ROOT,
     )
     assert done.returncode == 0, done.stderr[-3000:]
 
@@ -98,7 +99,6 @@ def test_two_processes_see_disjoint_parts_and_train_as_one(tiny: Path, tmp_path:
     assert {p.name for p in run.iterdir()} <= set(RUN_FILES)  # nothing half-written
 
     # one process, the same global batch: the same losses and weights, to float tolerance
-    torch.set_num_threads(1)
     # (trained and resumed as the ranks were: a resume with more epochs stretches the schedule)
     for epochs in (1, 2):
         alone = train(tiny, tmp_path / "one", "r", epochs=epochs, batch_size=batch_size, seed=SEED)
