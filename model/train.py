@@ -27,6 +27,8 @@ from typing import Any
 
 import torch
 
+from model import distributed
+from model.build_digest import build_digest
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
@@ -218,7 +220,9 @@ def _check(opts: TrainOptions) -> tuple[Task, Recipe, float, dict[str, Any]]:
 def _prepare(opts: TrainOptions, console: Any) -> Session:
     """Everything the epochs need, the run folder resumed or started and its config written."""
     leaf, how, lr, task_options = _check(opts)
-    dev = resolve_device(opts.device)
+    # under torchrun: this rank's device and process group; rank 0 alone prints and writes
+    ranks = distributed.setup(resolve_device(opts.device))
+    dev, console = ranks.device, console if ranks.is_main else None
     run = opts.out
     data = leaf.load(opts.data_dir)
     train_index, val_index = data.split_index("train"), data.split_index("val")
@@ -231,7 +235,9 @@ def _prepare(opts: TrainOptions, console: Any) -> Session:
     torch.manual_seed(opts.seed)
     net = make_network(how, leaf, opts.model, data, task_options, stats, dev)
     optimizer = torch.optim.Adam(net.parameters(), lr=lr)
-    train_loader, val_loader = make_loaders(leaf, data, train_index, val_index, opts.batch_size)
+    train_loader, val_loader = make_loaders(
+        leaf, data, train_index, val_index, opts.batch_size, ranks
+    )
     schedule = scheduler(how, optimizer, opts.epochs * len(train_loader))
     config = {
         **asdict(
@@ -259,6 +265,8 @@ def _prepare(opts: TrainOptions, console: Any) -> Session:
         ),
         **task_options,
         **recipe_config(how),
+        **distributed.config(ranks),
+        "build_digest": build_digest(opts.data_dir),  # what evaluate and plot check
     }
     resume_keys = (*RESUME_KEYS, *task_options)
     state = resume_or_start(run, config, resume_keys, opts.data_dir, net, optimizer, dev)
@@ -272,6 +280,8 @@ def _prepare(opts: TrainOptions, console: Any) -> Session:
         run=run,
         device=dev,
         net=net,
+        train_net=distributed.wrap(net, ranks),
+        ranks=ranks,
         optimizer=optimizer,
         schedule=schedule,
         train_loader=train_loader,

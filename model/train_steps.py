@@ -18,6 +18,7 @@ from typing import Any
 
 import torch
 
+from model import distributed
 from model.metrics import HORIZONS_S
 from model.predict import predict
 from model.recipe import (
@@ -54,6 +55,9 @@ class Session:
     run: Path
     device: torch.device
     net: torch.nn.Module
+    #: ``net`` as the training forward sees it (DistributedDataParallel on several processes).
+    train_net: torch.nn.Module
+    ranks: distributed.Ranks
     optimizer: torch.optim.Optimizer
     schedule: torch.optim.lr_scheduler.LRScheduler | None
     train_loader: BatchLoader
@@ -104,13 +108,16 @@ def make_network(
 
 
 def make_loaders(
-    leaf: Task, data: TaskData, train_index: torch.Tensor, val_index: torch.Tensor, batch: int
+    leaf: Task,
+    data: TaskData,
+    train_index: torch.Tensor,
+    val_index: torch.Tensor,
+    batch: int,
+    ranks: distributed.Ranks,
 ) -> tuple[BatchLoader, BatchLoader]:
-    """The shuffled training loader and the validation loader (validation batches larger).
-
-    The place a run on several processes gives each its share of the rows.
-    """
-    train_loader = leaf.batches(data, train_index, batch, shuffle=True)
+    """The shuffled training loader (this rank's part of each global batch) and the
+    validation loader (validation batches larger, every rank validating all of them)."""
+    train_loader = distributed.batches(leaf, data, train_index, batch, ranks)
     val_loader = leaf.batches(data, val_index, max(batch, leaf.eval_batch_size))
     return train_loader, val_loader
 
@@ -126,8 +133,8 @@ def printer(console: Any) -> Callable[[str], None]:
 
 
 def writes(s: Session) -> bool:
-    """Whether this process writes the run folder (always, on one process)."""
-    return True
+    """Whether this process writes the run folder (rank 0; always, on one process)."""
+    return s.ranks.is_main
 
 
 def write_config(s: Session) -> None:
@@ -193,19 +200,20 @@ def _train_pass(s: Session, epoch: int) -> tuple[float, int, int, float]:
             batch = next(batches).to(s.device, non_blocking=True)
             data_s += time.perf_counter() - t_data
             s.optimizer.zero_grad(set_to_none=True)
-            loss = recipe_loss(s.recipe, leaf, net, leaf.forward(net, batch), batch)
-            loss.backward()
+            output = leaf.forward(s.train_net, batch)
+            loss = recipe_loss(s.recipe, leaf, net, output, batch)
+            # the gradient and figures of the whole global batch, whatever the ranks
+            step = distributed.backward(loss, batch, leaf, loader, s.ranks)
             if s.grad_clip > 0:
                 torch.nn.utils.clip_grad_norm_(net.parameters(), s.grad_clip)
             s.optimizer.step()
             if s.schedule is not None:
                 s.schedule.step()
             # float() syncs a GPU each step; the running loss is what progress shows
-            w = leaf.weight(batch)
-            loss_sum += float(loss.detach()) * w
-            weight += w
-            seen += batch.num_graphs
-            targets_seen += batch.num_targets
+            loss_sum += float(step.loss) * step.weight
+            weight += step.weight
+            seen += step.samples
+            targets_seen += step.targets
             rate = seen / (time.perf_counter() - t0)
             progress.update(bar, advance=1, loss=loss_sum / weight, rate=rate)
     # a loader that reads chunks holds its last one until the iterator goes
