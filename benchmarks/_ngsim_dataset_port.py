@@ -19,7 +19,7 @@ import torch
 from torch.utils.data import Dataset
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from tests.cslstm_loader_port import D_S, T_F, T_H, MatSplit  # noqa: E402
+from tests.support.cslstm_loader_port import D_S, T_F, T_H, MatSplit  # noqa: E402
 
 #: The released defaults: encoder size and the (cells, lanes) grid.
 ENC_SIZE = 64

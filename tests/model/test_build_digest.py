@@ -19,7 +19,7 @@ from model.errors import ModelError
 from model.evaluate import evaluate
 from model.plots import plot
 from model.train import train
-from tests.shard_factory import write_build
+from tests.support.shard_factory import write_build
 
 
 @pytest.fixture
