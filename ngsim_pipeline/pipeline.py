@@ -30,7 +30,9 @@ def bind_values(
     relation: SqlRelation, params: BuildParams, window: dict[str, object] | None = None
 ) -> dict[str, object]:
     """The parameter values a relation binds: from the one parameter set, plus a window."""
-    values = params.as_dict() | (window or {})
+    # derived values computed once in BuildParams, so that SQL does not recompute them
+    derived = {"cslstm_grid_cells_per_lane": params.cslstm_grid_cells_per_lane}
+    values = params.as_dict() | derived | (window or {})
     missing = [name for name in relation.parameters if name not in values]
     if missing:
         raise NgsimError(f"{relation.path.name} uses unknown parameters: {', '.join(missing)}")

@@ -8,12 +8,13 @@ import re
 import pytest
 
 from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.pipeline import bind_values
 from ngsim_pipeline.sql_files import TASKS, pipeline_relations
 
 RELATIONS = pipeline_relations()
 INPUT_TABLES = {"tracks", "ingest_report"}
 _READS = re.compile(r"\b(?:from|join)\s+([a-z_][a-z0-9_]*)", re.IGNORECASE)
-_CTE = re.compile(r"^([a-z_][a-z0-9_]*) as \($", re.MULTILINE)
+_CTE = re.compile(r"^([a-z_][a-z0-9_]*) as (?:not materialized )?\($", re.MULTILINE)
 _COMMENT = re.compile(r"--[^\n]*")
 LAYERS = [
     "staging",
@@ -23,6 +24,7 @@ LAYERS = [
     "samples_cslstm",
     "split",
     "marts",
+    "compat",
 ]
 
 
@@ -32,7 +34,9 @@ def test_the_pipeline_has_its_layers_in_order() -> None:
     parallel = ("samples_mtp", "samples_cslstm")  # beside samples_stp, in name order
     order = [layer for layer in dict.fromkeys(layers) if layer not in parallel]
     assert order == [layer for layer in LAYERS if layer in order]
-    assert pipeline_relations("stp")[-1].name == "shard_samples"
+    assert [r.name for r in pipeline_relations("stp") if r.layer != "compat"][-1] == (
+        "stp_shard_samples"
+    )
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -53,9 +57,13 @@ def test_header_names_the_relation_its_grain_and_parameters(relation) -> None:
 
 @pytest.mark.parametrize("relation", RELATIONS, ids=lambda r: r.path.stem)
 def test_parameters_are_fields_of_build_params(relation) -> None:
-    # a streamed relation also takes the window it is run for
+    # a streamed relation also takes the window it is run for; a value BuildParams derives
+    # (a property) is bound as computed there, never recomputed in SQL
+    derived = {n for n in dir(BuildParams) if isinstance(getattr(BuildParams, n), property)}
     fields = {f.name for f in dataclasses.fields(BuildParams)} | set(relation.streamed_by)
-    assert set(relation.parameters) <= fields
+    assert set(relation.parameters) <= fields | derived
+    window = dict.fromkeys(relation.streamed_by, 0)
+    assert set(bind_values(relation, BuildParams(), window)) == set(relation.parameters)
 
 
 def _reads_only_earlier(relations, index: int) -> None:
@@ -65,9 +73,12 @@ def _reads_only_earlier(relations, index: int) -> None:
     ctes = set(_CTE.findall(code))
     reads = set(_READS.findall(code)) - ctes - {"range", "unnest"}
     assert reads <= earlier, f"{relation.path.name} reads {reads - earlier}"
-    # import CTEs are named after the relation they read (dbt habit)
-    for name in ctes & (earlier | {relation.name}):
-        assert re.search(rf"^{name} as \(\n    select \* from {name}\n\)", code, re.M), name
+    # import CTEs are named after the relation they read (dbt habit), `not materialized`
+    imports = ctes & (earlier | {relation.name})
+    for name in imports:
+        import_cte = rf"^{name} as not materialized \(\n    select \* from {name}\n\)"
+        assert re.search(import_cte, code, re.M), (relation.path.name, name)
+    return len(imports)
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -75,6 +86,27 @@ def test_each_file_reads_only_relations_built_before_it(task: str) -> None:
     relations = pipeline_relations(task)
     for index in range(len(relations)):
         _reads_only_earlier(relations, index)
+
+
+def test_the_import_cte_check_sees_every_import() -> None:
+    # every file with a `with` clause reads its inputs through import CTEs
+    checked = {}
+    for task in TASKS:
+        relations = pipeline_relations(task)
+        for index, relation in enumerate(relations):
+            checked[relation.path] = _reads_only_earlier(relations, index)
+    with_clause = [p for p in checked if re.search(r"^with$", p.read_text(), re.M)]
+    assert with_clause and all(checked[p] > 0 for p in with_clause)
+
+
+def test_a_plain_import_cte_is_caught() -> None:
+    relations = pipeline_relations("stp")
+    index = next(i for i, r in enumerate(relations) if r.name == "int_lane_changes")
+    plain = dataclasses.replace(
+        relations[index], text=relations[index].text.replace(" as not materialized (", " as (")
+    )
+    with pytest.raises(AssertionError):
+        _reads_only_earlier([*relations[:index], plain], index)
 
 
 def test_no_threshold_is_written_into_the_sql() -> None:

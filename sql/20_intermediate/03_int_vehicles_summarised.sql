@@ -55,10 +55,8 @@ lateral_ranges as (
     inner join int_tracks_ordered
         on first_lane_changes.segment = int_tracks_ordered.segment
         and first_lane_changes.vehicle_id = int_tracks_ordered.vehicle_id
-        and int_tracks_ordered.frame_id
-            >= first_lane_changes.lc_frame - $lateral_window_frames
-        and int_tracks_ordered.frame_id
-            < first_lane_changes.lc_frame + $lateral_window_frames
+        and int_tracks_ordered.frame_id >= first_lane_changes.lc_frame - $lateral_window_frames
+        and int_tracks_ordered.frame_id < first_lane_changes.lc_frame + $lateral_window_frames
     group by first_lane_changes.segment, first_lane_changes.vehicle_id
 ),
 

@@ -18,7 +18,10 @@ int_tracks_ordered as not materialized (
 ),
 
 adjacent_sides as (
-    select * from (values (3, -1), (4, 1)) as sides (slot, lane_offset)
+    select
+        sides.slot,
+        sides.lane_offset
+    from (values (3, -1), (4, 1)) as sides (slot, lane_offset)
 ),
 
 adjacent_nearest as (
@@ -40,7 +43,7 @@ adjacent_nearest as (
         on int_slot_requests.segment = int_tracks_ordered.segment
         and int_slot_requests.frame = int_tracks_ordered.frame_id
         and int_slot_requests.lane_id + adjacent_sides.lane_offset
-            = int_tracks_ordered.lane_id
+        = int_tracks_ordered.lane_id
     group by all
 ),
 

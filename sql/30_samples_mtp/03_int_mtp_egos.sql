@@ -20,10 +20,8 @@ egos as (
         int_mtp_track_rows.track_row as ego_row
     from int_mtp_track_rows
     where int_mtp_track_rows.frame % $mtp_frame_step = 0
-        and int_mtp_track_rows.run_start_frame
-            <= int_mtp_track_rows.frame - $history_frames
-        and int_mtp_track_rows.run_end_frame
-            >= int_mtp_track_rows.frame + $future_frames
+        and int_mtp_track_rows.run_start_frame <= int_mtp_track_rows.frame - $history_frames
+        and int_mtp_track_rows.run_end_frame >= int_mtp_track_rows.frame + $future_frames
 )
 
 select * from egos

@@ -10,8 +10,8 @@
 -- parameters: none
 with
 
-int_sample_anchors as not materialized (
-    select * from int_sample_anchors
+int_mtp_sample_anchors as not materialized (
+    select * from int_mtp_sample_anchors
 ),
 
 int_mtp_ego_slots as not materialized (
@@ -24,32 +24,32 @@ int_mtp_surrounding_ranked as not materialized (
 
 ego_nodes as (
     select
-        int_sample_anchors.sample_row,
-        int_sample_anchors.ego_row,
+        int_mtp_sample_anchors.sample_row,
+        int_mtp_sample_anchors.ego_row,
         0 as node,
-        int_sample_anchors.anchor_id as vehicle_id,
+        int_mtp_sample_anchors.anchor_id as vehicle_id,
         0::tinyint as node_role,
-        int_sample_anchors.ego_row as track_row
-    from int_sample_anchors
+        int_mtp_sample_anchors.ego_row as track_row
+    from int_mtp_sample_anchors
 ),
 
 target_nodes as (
     select
-        int_sample_anchors.sample_row,
+        int_mtp_sample_anchors.sample_row,
         int_mtp_ego_slots.ego_row,
         int_mtp_ego_slots.target_position as node,
         int_mtp_ego_slots.vehicle_id,
         1::tinyint as node_role,
         int_mtp_ego_slots.target_row as track_row
     from int_mtp_ego_slots
-    inner join int_sample_anchors
-        on int_mtp_ego_slots.ego_row = int_sample_anchors.ego_row
+    inner join int_mtp_sample_anchors
+        on int_mtp_ego_slots.ego_row = int_mtp_sample_anchors.ego_row
     where int_mtp_ego_slots.is_target
 ),
 
 surrounding_nodes as (
     select
-        int_sample_anchors.sample_row,
+        int_mtp_sample_anchors.sample_row,
         int_mtp_surrounding_ranked.ego_row,
         -- after the ego and the eight target positions
         (8 + int_mtp_surrounding_ranked.surrounding_rank)::integer as node,
@@ -57,8 +57,8 @@ surrounding_nodes as (
         2::tinyint as node_role,
         int_mtp_surrounding_ranked.vehicle_row as track_row
     from int_mtp_surrounding_ranked
-    inner join int_sample_anchors
-        on int_mtp_surrounding_ranked.ego_row = int_sample_anchors.ego_row
+    inner join int_mtp_sample_anchors
+        on int_mtp_surrounding_ranked.ego_row = int_mtp_sample_anchors.ego_row
     where int_mtp_surrounding_ranked.is_kept
 ),
 

@@ -4,7 +4,7 @@
 -- 2, ... in (segment, vehicle_id, frame) order.
 -- Within a run of consecutive frames the k-th row before a row is frame t - k, and a
 -- sample's slots have every frame of their history (and its target every frame of its
--- future) in the run that holds t (int_candidates_judged): the shard writer gathers
+-- future) in the run that holds t (int_stp_candidates_judged): the shard writer gathers
 -- histories and futures from these rows by index.
 -- A row's number is its run's first row plus frame - run_start_frame, the runs numbered
 -- in order: a window over the runs, no sort of the rows.
@@ -13,8 +13,8 @@
 -- parameters: none
 with
 
-int_candidates_judged as not materialized (
-    select * from int_candidates_judged
+int_stp_candidates_judged as not materialized (
+    select * from int_stp_candidates_judged
 ),
 
 int_slots as not materialized (
@@ -32,11 +32,11 @@ slots_read as (
         int_slots.slot_vehicle_id as vehicle_id,
         int_slots.frame
     from int_slots
-    semi join int_candidates_judged
-        on int_slots.segment = int_candidates_judged.segment
-        and int_slots.vehicle_id = int_candidates_judged.target_id
-        and int_slots.frame = int_candidates_judged.frame
-        and int_candidates_judged.is_sample
+    semi join int_stp_candidates_judged
+        on int_slots.segment = int_stp_candidates_judged.segment
+        and int_slots.vehicle_id = int_stp_candidates_judged.target_id
+        and int_slots.frame = int_stp_candidates_judged.frame
+        and int_stp_candidates_judged.is_sample
     where int_slots.slot_vehicle_id <> 0
 ),
 
@@ -59,10 +59,11 @@ runs_numbered as (
         runs_read.vehicle_id,
         runs_read.run_start_frame,
         (
-            sum(runs_read.run_end_frame - runs_read.run_start_frame + 1) over (
-                order by runs_read.segment, runs_read.vehicle_id, runs_read.run_start_frame
-                rows between unbounded preceding and current row
-            )
+            sum(runs_read.run_end_frame - runs_read.run_start_frame + 1)
+                over (
+                    order by runs_read.segment, runs_read.vehicle_id, runs_read.run_start_frame
+                    rows between unbounded preceding and current row
+                )
             - (runs_read.run_end_frame - runs_read.run_start_frame + 1)
         )::bigint as first_row
     from runs_read
@@ -70,9 +71,8 @@ runs_numbered as (
 
 track_rows as (
     select
-        runs_numbered.first_row
-            + int_tracks_ordered.frame_id
-            - runs_numbered.run_start_frame as track_row,
+        runs_numbered.first_row + int_tracks_ordered.frame_id - runs_numbered.run_start_frame
+            as track_row,
         int_tracks_ordered.segment,
         int_tracks_ordered.vehicle_id,
         int_tracks_ordered.frame_id as frame,

@@ -1,6 +1,6 @@
 -- int_mtp_samples: the MTP samples (SPEC §4, docs/mtp.md) with their split and counts.
 -- one row per (segment, ego_id, frame); ego_row the ego's row in int_mtp_track_rows,
--- sample_row its place in shard order (int_sample_anchors).
+-- sample_row its place in shard order (int_mtp_sample_anchors).
 -- task: mtp
 -- parameters: none
 with
@@ -13,8 +13,8 @@ int_mtp_egos as not materialized (
     select * from int_mtp_egos
 ),
 
-int_sample_anchors as not materialized (
-    select * from int_sample_anchors
+int_mtp_sample_anchors as not materialized (
+    select * from int_mtp_sample_anchors
 ),
 
 int_mtp_sample_nodes as not materialized (
@@ -55,14 +55,14 @@ samples as (
         node_counts.n_surrounding,
         coalesce(dropped_counts.surrounding_dropped, 0) as surrounding_dropped,
         int_mtp_egos.ego_row,
-        int_sample_anchors.sample_row
+        int_mtp_sample_anchors.sample_row
     from int_sample_splits
     inner join int_mtp_egos
         on int_sample_splits.segment = int_mtp_egos.segment
         and int_sample_splits.anchor_id = int_mtp_egos.ego_id
         and int_sample_splits.frame = int_mtp_egos.frame
-    inner join int_sample_anchors
-        on int_mtp_egos.ego_row = int_sample_anchors.ego_row
+    inner join int_mtp_sample_anchors
+        on int_mtp_egos.ego_row = int_mtp_sample_anchors.ego_row
     inner join node_counts
         on int_mtp_egos.ego_row = node_counts.ego_row
     left join dropped_counts

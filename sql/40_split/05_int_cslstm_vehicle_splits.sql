@@ -8,12 +8,14 @@
 -- parameters: $cslstm_train_upto, $cslstm_val_upto
 with
 
-int_cslstm_rows as (
+int_cslstm_rows as not materialized (
     select * from int_cslstm_rows
 ),
 
 vehicles as (
-    select distinct int_cslstm_rows.ds_id, int_cslstm_rows.vehicle_id
+    select distinct
+        int_cslstm_rows.ds_id,
+        int_cslstm_rows.vehicle_id
     from int_cslstm_rows
 ),
 

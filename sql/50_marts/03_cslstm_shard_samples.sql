@@ -8,15 +8,15 @@
 -- parameters: none
 with
 
-int_cslstm_rows as (
+int_cslstm_rows as not materialized (
     select * from int_cslstm_rows
 ),
 
-int_cslstm_labels as (
+int_cslstm_labels as not materialized (
     select * from int_cslstm_labels
 ),
 
-int_cslstm_grid as (
+int_cslstm_grid as not materialized (
     select * from int_cslstm_grid
 ),
 
@@ -33,7 +33,7 @@ grids_masked as (
     from int_cslstm_grid
 ),
 
-int_cslstm_vehicle_splits as (
+int_cslstm_vehicle_splits as not materialized (
     select * from int_cslstm_vehicle_splits
 ),
 
@@ -44,8 +44,8 @@ shard_rows as (
         grids_masked.vehicle_id::integer as vehicle_id,
         grids_masked.frame::integer as frame,
         ---------- the row, ft, single precision
-        int_cslstm_rows.x as local_x,
-        int_cslstm_rows.y as local_y,
+        int_cslstm_rows.local_x,
+        int_cslstm_rows.local_y,
         int_cslstm_rows.lane::tinyint as lane_id,
         ---------- labels and neighbours
         int_cslstm_labels.lat_maneuver,
@@ -57,8 +57,8 @@ shard_rows as (
             lambda cell: case
                 when (grids_masked.occupied_mask >> cell) & 1 = 1
                     then grids_masked.occupied_ids[
-                        bit_count(grids_masked.occupied_mask & ((1::bigint << cell) - 1)) + 1
-                    ]
+                            bit_count(grids_masked.occupied_mask & ((1::bigint << cell) - 1)) + 1
+                        ]
                 else 0
             end
         ) as grid,

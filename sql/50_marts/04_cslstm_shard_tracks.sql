@@ -7,11 +7,11 @@
 -- parameters: none
 with
 
-int_cslstm_rows as (
+int_cslstm_rows as not materialized (
     select * from int_cslstm_rows
 ),
 
-int_cslstm_vehicle_splits as (
+int_cslstm_vehicle_splits as not materialized (
     select * from int_cslstm_vehicle_splits
 ),
 
@@ -21,8 +21,8 @@ track_lists as (
         int_cslstm_rows.ds_id::tinyint as ds_id,
         int_cslstm_rows.vehicle_id::integer as vehicle_id,
         list(int_cslstm_rows.frame::integer order by int_cslstm_rows.frame) as frames,
-        list(int_cslstm_rows.x order by int_cslstm_rows.frame) as x,
-        list(int_cslstm_rows.y order by int_cslstm_rows.frame) as y
+        list(int_cslstm_rows.local_x order by int_cslstm_rows.frame) as x,
+        list(int_cslstm_rows.local_y order by int_cslstm_rows.frame) as y
     from int_cslstm_rows
     inner join int_cslstm_vehicle_splits
         on int_cslstm_rows.ds_id = int_cslstm_vehicle_splits.ds_id

@@ -5,23 +5,23 @@
 -- parameters: none
 with
 
-int_cslstm_segments as (
-    select * from int_cslstm_segments
+stg_cslstm_segments as not materialized (
+    select * from stg_cslstm_segments
 ),
 
-int_cslstm_kept as (
+int_cslstm_kept as not materialized (
     select * from int_cslstm_kept
 ),
 
-int_cslstm_labels as (
+int_cslstm_labels as not materialized (
     select * from int_cslstm_labels
 ),
 
-int_cslstm_grid as (
+int_cslstm_grid as not materialized (
     select * from int_cslstm_grid
 ),
 
-int_cslstm_vehicle_splits as (
+int_cslstm_vehicle_splits as not materialized (
     select * from int_cslstm_vehicle_splits
 ),
 
@@ -32,11 +32,11 @@ rows_counted as (
         count(*) as n_rows,
         count(distinct int_cslstm_kept.vehicle_id) as n_vehicles,
         count(*) filter (where int_cslstm_kept.is_kept) as n_samples,
-        count(*) filter (where int_cslstm_kept.drop_reason = 'track too short')
+        count(*) filter (where int_cslstm_kept.drop_reason = 'track_too_short')
             as dropped_track_too_short,
-        count(*) filter (where int_cslstm_kept.drop_reason = 'history too short')
+        count(*) filter (where int_cslstm_kept.drop_reason = 'history_too_short')
             as dropped_history_too_short,
-        count(*) filter (where int_cslstm_kept.drop_reason = 'future too short')
+        count(*) filter (where int_cslstm_kept.drop_reason = 'future_too_short')
             as dropped_future_too_short,
         count(*) filter (where int_cslstm_kept.is_kept and int_cslstm_labels.lat_maneuver = 1)
             as lat_keep,
@@ -73,12 +73,12 @@ occupancy as (
 )
 
 select
-    int_cslstm_segments.segment,
+    stg_cslstm_segments.segment,
     rows_counted.*,
     coalesce(occupancy.occupied_cells, 0) as occupied_cells,
     coalesce(occupancy.samples_without_neighbours, 0) as samples_without_neighbours
 from rows_counted
-inner join int_cslstm_segments on rows_counted.ds_id = int_cslstm_segments.ds_id
+inner join stg_cslstm_segments on rows_counted.ds_id = stg_cslstm_segments.ds_id
 left join occupancy
     on rows_counted.ds_id = occupancy.ds_id
     and rows_counted.split = occupancy.split

@@ -1,4 +1,4 @@
--- int_candidates_judged: every candidate, whether it became a sample, and why not.
+-- int_stp_candidates_judged: every candidate, whether it became a sample, and why not.
 -- one row per (segment, target_id, frame).
 -- A candidate is a sample when the target has every frame t - $history_frames .. t
 -- and t + 1 .. t + $future_frames, and every non-empty neighbour slot has every frame

@@ -11,7 +11,7 @@
 --   $cslstm_braking_ratio
 with
 
-int_cslstm_rows as (
+int_cslstm_rows as not materialized (
     select * from int_cslstm_rows
 ),
 
@@ -22,7 +22,7 @@ rows_windowed as (
         int_cslstm_rows.frame,
         int_cslstm_rows.row_index,
         int_cslstm_rows.lane,
-        int_cslstm_rows.y,
+        int_cslstm_rows.local_y,
         coalesce(
             lead(int_cslstm_rows.lane, $cslstm_lat_window_rows) over by_frame,
             last_value(int_cslstm_rows.lane) over whole_track
@@ -32,12 +32,12 @@ rows_windowed as (
             first_value(int_cslstm_rows.lane) over whole_track
         ) as lat_lane_lb,
         coalesce(
-            lead(int_cslstm_rows.y, $cslstm_lon_future_rows) over by_frame,
-            last_value(int_cslstm_rows.y) over whole_track
+            lead(int_cslstm_rows.local_y, $cslstm_lon_future_rows) over by_frame,
+            last_value(int_cslstm_rows.local_y) over whole_track
         ) as lon_y_ub,
         coalesce(
-            lag(int_cslstm_rows.y, $cslstm_lon_history_rows) over by_frame,
-            first_value(int_cslstm_rows.y) over whole_track
+            lag(int_cslstm_rows.local_y, $cslstm_lon_history_rows) over by_frame,
+            first_value(int_cslstm_rows.local_y) over whole_track
         ) as lon_y_lb,
         least(int_cslstm_rows.n_rows - 1, int_cslstm_rows.row_index + $cslstm_lon_future_rows)
             as lon_ub,
@@ -58,9 +58,9 @@ rows_windowed as (
 speeds as (
     select
         rows_windowed.*,
-        (rows_windowed.y - rows_windowed.lon_y_lb)
+        (rows_windowed.local_y - rows_windowed.lon_y_lb)
         / (rows_windowed.row_index - rows_windowed.lon_lb)::float as v_hist,
-        (rows_windowed.lon_y_ub - rows_windowed.y)
+        (rows_windowed.lon_y_ub - rows_windowed.local_y)
         / (rows_windowed.lon_ub - rows_windowed.row_index)::float as v_fut
     from rows_windowed
 ),

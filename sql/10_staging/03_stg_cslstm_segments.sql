@@ -1,12 +1,13 @@
--- int_cslstm_segments: the recordings of the input and their CS-LSTM dataset id.
+-- stg_cslstm_segments: the recordings of the input and their CS-LSTM dataset id.
 -- one row per segment.
 -- ds_id is the segment's position in $cslstm_segments (protocol §1: 1-3 US-101, 4-6 I-80);
--- a segment not in that table, or not built (stg_segments), is skipped.
+-- a segment not in that table, or not built (stg_segments), is skipped. skip_reason is
+-- written into the manifest and printed by `ngsim build`, so its values are kept as text.
 -- task: cslstm
 -- parameters: $cslstm_segments
 with
 
-stg_segments as (
+stg_segments as not materialized (
     select * from stg_segments
 ),
 

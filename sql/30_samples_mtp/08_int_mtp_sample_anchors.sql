@@ -1,4 +1,4 @@
--- int_sample_anchors: the samples of the task being built, by the vehicle each one is
+-- int_mtp_sample_anchors: the samples of the MTP build, by the vehicle each one is
 -- about (its anchor: the MTP ego), for the split.
 -- one row per (segment, anchor_id, frame); ego_row its row in int_mtp_track_rows;
 -- sample_row = 0, 1, 2, ... in shard order (segment, frame, anchor_id).

@@ -6,17 +6,18 @@
 -- For the row of v at t in lane L at y0, every other row of the recording at t in lane
 -- L - 1, L, L + 1 with dy = y - y0 (FLOAT) and |dy| < $cslstm_grid_reach_ft (and dy <> 0 in
 -- lane L) falls in cell lane_base + round((dy + reach) / $cslstm_grid_cell_ft), lane_base
--- 1, 1 + cells_per_lane, 1 + 2 * cells_per_lane; round is half away from zero on the FLOAT
--- quotient (DuckDB's round(FLOAT) is). Several vehicles in a cell: the largest id wins.
+-- 1, 1 + cells_per_lane, 1 + 2 * cells_per_lane ($cslstm_grid_cells_per_lane, computed once
+-- in BuildParams); round is half away from zero on the FLOAT quotient (DuckDB's
+-- round(FLOAT) is). Several vehicles in a cell: the largest id wins.
 -- Candidates come from three windows over the rows of one frame, ordered by a lane key
 -- (lane * 1,000,000 ft + y): the rows of one lane within the reach plus a 1 ft margin. The
 -- exact FLOAT test is applied to them afterwards (the margin only covers the key's double
 -- rounding). No pair table and no grouping: the windows share one sort.
 -- task: cslstm
--- parameters: $cslstm_grid_reach_ft, $cslstm_grid_cell_ft
+-- parameters: $cslstm_grid_reach_ft, $cslstm_grid_cell_ft, $cslstm_grid_cells_per_lane
 with
 
-int_cslstm_kept as (
+int_cslstm_kept as not materialized (
     select * from int_cslstm_kept
 ),
 
@@ -24,21 +25,25 @@ settings as (
     select
         $cslstm_grid_reach_ft::float as reach,
         $cslstm_grid_cell_ft::float as cell_ft,
-        (round(2 * $cslstm_grid_reach_ft / $cslstm_grid_cell_ft) + 1)::integer as cells_per_lane
+        $cslstm_grid_cells_per_lane::integer as cells_per_lane,
+        -- the window bounds on the lane key (a column: sqlfluff parses no expression there)
+        ($cslstm_grid_reach_ft + 1) as near_offset_ft,
+        (1000000 - $cslstm_grid_reach_ft - 1) as lane_near_offset_ft,
+        (1000000 + $cslstm_grid_reach_ft + 1) as lane_far_offset_ft
 ),
 
--- Lanes lie 1,000,000 ft apart on the lane key (the window bounds below say so too):
+-- Lanes lie 1,000,000 ft apart on the lane key (the window bounds above say so too):
 -- further than any recording is long, so that a window never reaches two lanes over.
 lane_key as (
     select
         case
-            when coalesce(max(int_cslstm_kept.y) - min(int_cslstm_kept.y), 0)
+            when coalesce(max(int_cslstm_kept.local_y) - min(int_cslstm_kept.local_y), 0)
                 + 2 * ($cslstm_grid_reach_ft + 1) < 1000000
                 then 1000000.0
             else error(
-                'int_cslstm_grid: local_y spans more than 1,000,000 ft less twice'
-                || ' cslstm_grid_reach_ft + 1 in one build; the lane key cannot hold it'
-            )
+                    'int_cslstm_grid: local_y spans more than 1,000,000 ft less twice'
+                    || ' cslstm_grid_reach_ft + 1 in one build; the lane key cannot hold it'
+                )
         end as lane_spacing
     from int_cslstm_kept
 ),
@@ -48,11 +53,15 @@ rows_keyed as (
         int_cslstm_kept.ds_id,
         int_cslstm_kept.vehicle_id,
         int_cslstm_kept.frame,
-        int_cslstm_kept.y,
+        int_cslstm_kept.local_y,
         int_cslstm_kept.is_kept,
-        int_cslstm_kept.lane * lane_key.lane_spacing + int_cslstm_kept.y as lane_key
+        int_cslstm_kept.lane * lane_key.lane_spacing + int_cslstm_kept.local_y as lane_key,
+        settings.near_offset_ft,
+        settings.lane_near_offset_ft,
+        settings.lane_far_offset_ft
     from int_cslstm_kept
     cross join lane_key
+    cross join settings
 ),
 
 candidates as (
@@ -60,35 +69,36 @@ candidates as (
         rows_keyed.ds_id,
         rows_keyed.vehicle_id,
         rows_keyed.frame,
-        rows_keyed.y,
+        rows_keyed.local_y,
         rows_keyed.is_kept,
         list(rows_keyed.vehicle_id) over left_lane as left_ids,
-        list(rows_keyed.y) over left_lane as left_ys,
+        list(rows_keyed.local_y) over left_lane as left_ys,
         list(rows_keyed.vehicle_id) over own_lane as own_ids,
-        list(rows_keyed.y) over own_lane as own_ys,
+        list(rows_keyed.local_y) over own_lane as own_ys,
         list(rows_keyed.vehicle_id) over right_lane as right_ids,
-        list(rows_keyed.y) over right_lane as right_ys
+        list(rows_keyed.local_y) over right_lane as right_ys
     from rows_keyed
     window
         left_lane as (
             partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
-            range between (1000000 + $cslstm_grid_reach_ft + 1) preceding
-            and (1000000 - $cslstm_grid_reach_ft - 1) preceding
+            range between rows_keyed.lane_far_offset_ft preceding
+            and rows_keyed.lane_near_offset_ft preceding
         ),
         own_lane as (
             partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
-            range between ($cslstm_grid_reach_ft + 1) preceding
-            and ($cslstm_grid_reach_ft + 1) following
+            range between rows_keyed.near_offset_ft preceding
+            and rows_keyed.near_offset_ft following
         ),
         right_lane as (
             partition by rows_keyed.ds_id, rows_keyed.frame order by rows_keyed.lane_key
-            range between (1000000 - $cslstm_grid_reach_ft - 1) following
-            and (1000000 + $cslstm_grid_reach_ft + 1) following
+            range between rows_keyed.lane_near_offset_ft following
+            and rows_keyed.lane_far_offset_ft following
         )
 ),
 
 -- Every neighbour in the reach as one number, cell * 2^32 + (2^31 - 1 - id): sorted
--- ascending, cells come in order and within a cell the largest id first.
+-- ascending, cells come in order and within a cell the largest id first. The lambdas take
+-- one argument, the position i in the lists (sqlfluff parses no two-argument lambda).
 cell_codes as (
     select
         candidates.ds_id,
@@ -97,30 +107,33 @@ cell_codes as (
         list_sort(list_filter(
             list_concat(
                 list_transform(
-                    candidates.left_ys,
-                    lambda other_y, i: case
-                        when abs(other_y - candidates.y) < settings.reach
+                    range(1, len(candidates.left_ys) + 1),
+                    lambda i: case
+                        when abs(candidates.left_ys[i] - candidates.local_y) < settings.reach
                             then (1 + round(
-                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                                (candidates.left_ys[i] - candidates.local_y + settings.reach)
+                                / settings.cell_ft
                             ))::bigint * 4294967296 + (2147483647 - candidates.left_ids[i])
                     end
                 ),
                 list_transform(
-                    candidates.own_ys,
-                    lambda other_y, i: case
-                        when abs(other_y - candidates.y) < settings.reach
-                            and other_y - candidates.y <> 0
+                    range(1, len(candidates.own_ys) + 1),
+                    lambda i: case
+                        when abs(candidates.own_ys[i] - candidates.local_y) < settings.reach
+                            and candidates.own_ys[i] - candidates.local_y <> 0
                             then (1 + settings.cells_per_lane + round(
-                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                                (candidates.own_ys[i] - candidates.local_y + settings.reach)
+                                / settings.cell_ft
                             ))::bigint * 4294967296 + (2147483647 - candidates.own_ids[i])
                     end
                 ),
                 list_transform(
-                    candidates.right_ys,
-                    lambda other_y, i: case
-                        when abs(other_y - candidates.y) < settings.reach
+                    range(1, len(candidates.right_ys) + 1),
+                    lambda i: case
+                        when abs(candidates.right_ys[i] - candidates.local_y) < settings.reach
                             then (1 + 2 * settings.cells_per_lane + round(
-                                (other_y - candidates.y + settings.reach) / settings.cell_ft
+                                (candidates.right_ys[i] - candidates.local_y + settings.reach)
+                                / settings.cell_ft
                             ))::bigint * 4294967296 + (2147483647 - candidates.right_ids[i])
                     end
                 )
@@ -138,9 +151,13 @@ winners as (
         cell_codes.vehicle_id,
         cell_codes.frame,
         -- the first code of each cell: its largest id
-        list_filter(
+        list_select(
             cell_codes.codes,
-            lambda code, i: i = 1 or code // 4294967296 <> cell_codes.codes[i - 1] // 4294967296
+            list_filter(
+                range(1, len(cell_codes.codes) + 1),
+                lambda i: i = 1
+                or cell_codes.codes[i] // 4294967296 <> cell_codes.codes[i - 1] // 4294967296
+            )
         ) as codes
     from cell_codes
 ),

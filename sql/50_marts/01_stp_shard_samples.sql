@@ -1,4 +1,4 @@
--- shard_samples: the slots of every STP sample, each with the row of int_stp_track_rows
+-- stp_shard_samples: the slots of every STP sample, each with the row of int_stp_track_rows
 -- that its shard arrays are read from (SPEC §5).
 -- one row per (segment, target_id, frame, slot), slots 0-8; the sample's columns
 -- (lc_frame, lc_direction, split, n_neighbours) on each of its slots.
@@ -15,8 +15,8 @@
 -- parameters: none
 with
 
-int_samples as not materialized (
-    select * from int_samples
+int_stp_samples as not materialized (
+    select * from int_stp_samples
 ),
 
 int_slots as not materialized (
@@ -30,13 +30,13 @@ int_stp_track_rows as not materialized (
 sample_slots as (
     select
         ---------- the sample
-        int_samples.segment,
-        int_samples.target_id,
-        int_samples.frame,
-        int_samples.lc_frame,
-        int_samples.lc_direction,
-        int_samples.split,
-        int_samples.n_neighbours::tinyint as n_neighbours,
+        int_stp_samples.segment,
+        int_stp_samples.target_id,
+        int_stp_samples.frame,
+        int_stp_samples.lc_frame,
+        int_stp_samples.lc_direction,
+        int_stp_samples.split,
+        int_stp_samples.n_neighbours::tinyint as n_neighbours,
         ---------- the slot
         int_slots.slot::tinyint as slot,
         int_slots.slot_vehicle_id as vehicle_id,
@@ -44,11 +44,11 @@ sample_slots as (
         coalesce(int_stp_track_rows.lane_id, 0)::tinyint as lane_id,
         coalesce(int_stp_track_rows.v_length, 0)::float as v_length,
         coalesce(int_stp_track_rows.v_width, 0)::float as v_width
-    from int_samples
+    from int_stp_samples
     inner join int_slots
-        on int_samples.segment = int_slots.segment
-        and int_samples.target_id = int_slots.vehicle_id
-        and int_samples.frame = int_slots.frame
+        on int_stp_samples.segment = int_slots.segment
+        and int_stp_samples.target_id = int_slots.vehicle_id
+        and int_stp_samples.frame = int_slots.frame
     left join int_stp_track_rows
         on int_slots.slot_vehicle_id <> 0
         and int_slots.segment = int_stp_track_rows.segment

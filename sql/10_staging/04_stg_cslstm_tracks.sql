@@ -1,0 +1,35 @@
+-- stg_cslstm_tracks: the rows of the protocol's recordings, by ds_id, with positions in
+-- single precision (protocol §2: the script casts the table to `single`).
+-- one row per (ds_id, vehicle_id, frame).
+-- local_x, local_y are FLOAT (IEEE single, ft) from here on; lane_id is as recorded (the
+-- protocol's lane cap is applied in int_cslstm_rows).
+-- A view: int_cslstm_rows reads it once.
+-- materialised as: view
+-- task: cslstm
+-- parameters: none
+with
+
+stg_tracks as not materialized (
+    select * from stg_tracks
+),
+
+stg_cslstm_segments as not materialized (
+    select * from stg_cslstm_segments
+),
+
+tracks_single as (
+    select
+        stg_cslstm_segments.ds_id,
+        stg_tracks.vehicle_id,
+        stg_tracks.frame_id as frame,
+        stg_tracks.local_x::float as local_x,
+        stg_tracks.local_y::float as local_y,
+        stg_tracks.lane_id,
+        stg_cslstm_segments.location
+    from stg_tracks
+    inner join stg_cslstm_segments
+        on stg_tracks.segment = stg_cslstm_segments.segment
+        and stg_cslstm_segments.is_built
+)
+
+select * from tracks_single
