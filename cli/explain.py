@@ -75,7 +75,7 @@ def _print_cslstm(ex) -> None:
         console.print("  [red]kept: none[/]")
     for run in ex.dropped:
         console.print(
-            f"  [red]dropped, {run.reason}: {run.rows:,} row(s), frames"
+            f"  [red]dropped, {run.reason.replace('_', ' ')}: {run.rows:,} row(s), frames"
             f" {run.first_frame} .. {run.last_frame}[/]"
         )
     lat = ", ".join(f"{_LAT[k]} {n:,}" for k, n in ex.lat_counts.items())

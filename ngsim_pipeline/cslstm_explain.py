@@ -55,7 +55,7 @@ def explain_cslstm_vehicle(
     with open_build(build_dir) as built:
         found = built.sql(
             "select s.segment, v.* from int_cslstm_vehicle_splits v"
-            " join int_cslstm_segments s using (ds_id)"
+            " join stg_cslstm_segments s using (ds_id)"
             " where v.vehicle_id = $vehicle_id and ($segment is null or s.segment = $segment)"
             " order by v.ds_id",
             {"vehicle_id": vehicle_id, "segment": segment},

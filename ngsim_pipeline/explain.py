@@ -167,13 +167,13 @@ def explain_vehicle(
                 lane_change += f", the first of {v['n_lane_changes']}"
         outcomes = built.sql(
             "select coalesce(reject_reason, 'sample') as outcome, count(*) as n"
-            " from int_candidates_judged where segment = $segment and target_id = $vehicle_id"
+            " from int_stp_candidates_judged where segment = $segment and target_id = $vehicle_id"
             " group by 1 order by 1",
             {"segment": v["segment"], "vehicle_id": vehicle_id},
         )
         by_outcome = dict(zip(outcomes["outcome"].to_list(), outcomes["n"].to_list(), strict=True))
         splits = built.sql(
-            "select split, count(*) as n from int_samples"
+            "select split, count(*) as n from int_stp_samples"
             " where segment = $segment and target_id = $vehicle_id group by 1 order by 1",
             {"segment": v["segment"], "vehicle_id": vehicle_id},
         )

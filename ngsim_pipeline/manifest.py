@@ -133,13 +133,13 @@ def counts_from(con: duckdb.DuckDBPyConnection) -> dict[str, Any]:
     ((n_samples, empty_slots, missing_ids),) = _rows(
         con,
         "select count(*), coalesce(sum(8 - n_neighbours), 0),"
-        " (select coalesce(sum(n_neighbours_missing_at_t), 0) from int_candidates_judged)"
-        " from int_samples",
+        " (select coalesce(sum(n_neighbours_missing_at_t), 0) from int_stp_candidates_judged)"
+        " from int_stp_samples",
     )
     rejected = dict(
         _rows(
             con,
-            "select reject_reason, count(*) from int_candidates_judged"
+            "select reject_reason, count(*) from int_stp_candidates_judged"
             " where not is_sample group by 1 order by 1",
         )
     )
@@ -217,7 +217,7 @@ def cslstm_split_from(con: duckdb.DuckDBPyConnection, params: BuildParams) -> di
         for segment, ds, top, ul1, ul2 in _rows(
             con,
             "select distinct s.segment, v.ds_id, v.top_id, v.ul1, v.ul2"
-            " from int_cslstm_vehicle_splits v join int_cslstm_segments s using (ds_id)"
+            " from int_cslstm_vehicle_splits v join stg_cslstm_segments s using (ds_id)"
             " order by v.ds_id",
         )
     }
@@ -242,7 +242,7 @@ def _cslstm_segments(con: duckdb.DuckDBPyConnection) -> list[dict[str, Any]]:
         for s, loc, shape, built, ds, reason in _rows(
             con,
             "select segment, location, source_shape, is_built, ds_id, skip_reason"
-            " from int_cslstm_segments order by 1",
+            " from stg_cslstm_segments order by 1",
         )
     ]
 

@@ -237,7 +237,7 @@ def write_shards(
     """Write `shards/part-NNNNN.parquet` files of the task's samples, rows in shard order.
 
     Every file carries :func:`shard_metadata`. STP gathers the arrays of the materialised
-    `shard_samples` a row group of samples at a time; MTP runs the streamed relation window
+    `stp_shard_samples` a row group of samples at a time; MTP runs the streamed relation window
     by window (`on_window(done, total)` reports progress of either), so memory stays bounded.
     """
     schema = shard_schema(params).with_metadata(shard_metadata(params))
@@ -345,7 +345,7 @@ def _write_stp(
     xy = load_positions(con)
     order = ", ".join((*SORT_KEYS["stp"], "slot"))
     slots = con.sql(
-        f"select {', '.join(SLOT_COLUMNS)} from shard_samples order by {order}"
+        f"select {', '.join(SLOT_COLUMNS)} from stp_shard_samples order by {order}"
     ).to_arrow_table()
     blocks = list(sample_blocks(slots, sink.layout.rows_per_row_group))
     for done, block in enumerate(blocks, start=1):

@@ -27,7 +27,7 @@ from ngsim_pipeline.row_gather import (
 
 N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
 ROWS_RELATION = "int_stp_track_rows"
-# What the writer reads of `shard_samples`, per slot (ordered by sample, then slot).
+# What the writer reads of `stp_shard_samples`, per slot (ordered by sample, then slot).
 SLOT_COLUMNS = (
     "segment",
     "target_id",
@@ -74,14 +74,14 @@ def sample_table(
     first = np.flatnonzero(is_target)
     n_samples = len(first)
     if len(slot) != n_samples * N_SLOTS:
-        raise NgsimError(f"shard_samples: every sample must have {N_SLOTS} slots, 0 first")
+        raise NgsimError(f"stp_shard_samples: every sample must have {N_SLOTS} slots, 0 first")
     sample = np.cumsum(is_target) - 1
     place = sample * N_SLOTS + slot  # flat (sample, slot) position
     vehicle = slots["vehicle_id"].to_numpy()
     present = vehicle != 0
     row = pc.fill_null(slots["track_row"], -1).to_numpy()
     if (row[present] < 0).any():
-        raise NgsimError(f"shard_samples: a non-empty slot has no row in {ROWS_RELATION}")
+        raise NgsimError(f"stp_shard_samples: a non-empty slot has no row in {ROWS_RELATION}")
     target_row = row[first]
     origin = xy[target_row]
 

@@ -207,7 +207,7 @@ def test_python_inspection_returns_polars(input_csv, tmp_path) -> None:
             " order by slot",
             {"t": 10, "f": 1030},
         )
-        assert "shard_samples" in built.relations()
+        assert "stp_shard_samples" in built.relations()
     assert isinstance(funnel, pl.DataFrame) and funnel["t5_vehicles"].to_list() == [2]
     assert slots["slot_vehicle_id"].to_list() == [10, 0, 41, 30, 40, 31, 0, 0, 41]
 

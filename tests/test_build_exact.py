@@ -36,7 +36,7 @@ def _build_and_reference(recording_file, tmp_path_factory, params: BuildParams):
     with open_build(out) as built:
         tracks = built.relation("tracks")
         sql_targets = built.relation("int_targets_selected")
-        sql_candidates = built.relation("int_candidates_judged")
+        sql_candidates = built.relation("int_stp_candidates_judged")
     targets = ref.select_targets(tracks, params)
     samples = ref.build_samples(tracks, targets, params)
     shards = pq.read_table(shard_paths(out))

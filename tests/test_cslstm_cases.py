@@ -41,7 +41,7 @@ def _sql(name: str) -> dict:
     def q(query: str) -> list[tuple]:
         return con.execute(query).fetchall()
 
-    seg = {ds: s for s, ds in q("select segment, ds_id from int_cslstm_segments")}
+    seg = {ds: s for s, ds in q("select segment, ds_id from stg_cslstm_segments")}
     out = {
         "grid": {
             (seg[d], v, f): g
@@ -60,7 +60,7 @@ def _sql(name: str) -> dict:
         },
         "lane": {},
         "skipped": sorted(
-            s for (s,) in q("select segment from int_cslstm_segments where not is_built")
+            s for (s,) in q("select segment from stg_cslstm_segments where not is_built")
         ),
     }
     for d, v, f, kept, lane in q(

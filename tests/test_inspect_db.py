@@ -7,6 +7,8 @@ give the rows the build ran on (compared with the relation recomputed as a table
 
 from __future__ import annotations
 
+import re
+
 import duckdb
 import pytest
 
@@ -33,7 +35,24 @@ def test_every_relation_of_the_task_is_queryable(build_dir) -> None:
         names = built.relations()
         for relation in pipeline_relations("stp"):
             assert relation.name in names
-            assert built.sql(f"select count(*) as n from {relation.name}")["n"][0] >= 0
+            # the synthetic recording gives every relation rows
+            assert built.sql(f"select count(*) as n from {relation.name}")["n"][0] > 0, relation
+
+
+def test_old_names_are_views_with_the_new_relations_rows(build_dir) -> None:
+    compat = [r for r in pipeline_relations("stp") if r.layer == "compat"]
+    assert {r.name for r in compat} == {"int_candidates_judged", "int_samples", "shard_samples"}
+    with open_build(build_dir) as built:
+        for relation in compat:
+            (new,) = re.findall(r"^select \* from ([a-z_]+)$", relation.text, re.M)
+            assert new != relation.name
+            n_old = built.sql(f"select count(*) as n from {relation.name}")["n"][0]
+            n_new = built.sql(f"select count(*) as n from {new}")["n"][0]
+            differ = built.sql(
+                f"select count(*) as n from (select * from {relation.name}"
+                f" except all select * from {new})"
+            )["n"][0]
+            assert (n_old, differ) == (n_new, 0) and n_new > 0, relation.name
 
 
 def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
@@ -50,7 +69,7 @@ def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
         # recompute the relations as tables in memory from the stored inputs
         memory = duckdb.connect()
         memory.execute("attach $p as built (read_only)", {"p": str(build_dir / INSPECT_DB_NAME)})
-        for table in ("tracks", "stg_segments", "int_slots", "int_candidates_judged"):
+        for table in ("tracks", "stg_segments", "int_slots", "int_stp_candidates_judged"):
             memory.execute(f"create table {table} as select * from built.{table}")
         params = BuildParams(val_size=0.2)
         for relation in pipeline_relations("stp"):

@@ -52,7 +52,7 @@ def test_sample_frames(built) -> None:
     if case.expected_sample_frames is None:
         pytest.skip("case does not pin sample frames")
     rows = con.execute(
-        "select segment, target_id, list(frame order by frame) from int_samples group by 1, 2"
+        "select segment, target_id, list(frame order by frame) from int_stp_samples group by 1, 2"
     ).fetchall()
     got = {(s, t): tuple(frames) for s, t, frames in rows}
     expected = {case.pair(k): v for k, v in case.expected_sample_frames.items() if v}
@@ -87,7 +87,7 @@ def test_missing_neighbour_counts(built) -> None:
     got = _pairs(
         con,
         "select segment, target_id, count(*) filter (where n_neighbours_missing_at_t > 0)"
-        " from int_candidates_judged group by 1, 2",
+        " from int_stp_candidates_judged group by 1, 2",
     )
     for key, n in case.expected_missing_neighbour_candidates.items():
         assert got[case.pair(key)] == (n,)
@@ -107,7 +107,7 @@ REASONS = {
 def test_reject_reasons(built) -> None:
     case, con = built
     rows = con.execute(
-        "select segment, target_id, frame, reject_reason from int_candidates_judged"
+        "select segment, target_id, frame, reject_reason from int_stp_candidates_judged"
     ).fetchall()
     got = {(s, t, f): r for s, t, f, r in rows}
     for (key, frame), reason in case.expected_reasons.items():
@@ -129,7 +129,7 @@ def _value(row: dict, index: tuple) -> object:
 
 
 def test_array_values(built, tmp_path) -> None:
-    # the arrays as the shards hold them: shard_samples selects the slots and their rows,
+    # the arrays as the shards hold them: stp_shard_samples selects the slots and their rows,
     # the shard writer gathers the arrays
     case, con = built
     if not case.expected_values:
