@@ -1,4 +1,4 @@
-"""`ngsim build`: the STP dataset of SPEC §2-§5 as Parquet shards."""
+"""`ngsim build`: a task's dataset (STP, MTP or the CS-LSTM protocol) as Parquet shards."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from cli._blocks import print_blocks
 from cli._console import console, user_errors
+from cli._progress import rich_progress
 from cli._report import print_ingest
-from ngsim_pipeline.notes import size_text, split_landing_notes
 
 app = typer.Typer()
 
@@ -25,36 +26,6 @@ def _parse_overrides(pairs: list[str]) -> dict[str, str]:
             raise NgsimError(f"--set expects NAME=VALUE, got {pair!r}")
         overrides[name.strip()] = value.strip()
     return overrides
-
-
-def _funnel_caption(p: dict) -> str:
-    """The five criteria with the thresholds this build used (from its manifest)."""
-    return (
-        f"T1 lane <= {p['max_lane_id']}, T2 {p['required_lane_changes']} lane change,"
-        f" T3 track >= {p['min_track_length_ft']:,.12g} ft, T4 lane change in"
-        f" [{p['lc_local_y_min_ft']:,.12g}, {p['lc_local_y_max_ft']:,.12g}] ft,"
-        f" T5 lateral move > {p['min_lateral_move_ft']:,.12g} ft"
-    )
-
-
-def _read_from(manifest: dict) -> dict[str, str]:
-    """segment -> which twin it was read from: `.txt` / `.csv`, or `combined CSV`."""
-    names = {"txt": ".txt", "csv": ".csv", "combined": "combined CSV"}
-    return {
-        s["segment"]: names.get(s["source_shape"], s["source_shape"]) for s in manifest["segments"]
-    }
-
-
-def _print_findings(manifest: dict) -> None:
-    """The traps ingest found in the built segments, each saying what it means."""
-    from ngsim_pipeline.sources.integrity import integrity_warnings
-
-    p = manifest["params"]
-    built = [s for s in manifest["segments"] if s["is_built"]]
-    for line in integrity_warnings(
-        built, row_limit=p["spreadsheet_row_limit"], max_gap_frames=p["reused_id_max_gap_frames"]
-    ):
-        console.print(f"[yellow]warning:[/] {line}", highlight=False)
 
 
 @app.command("build")
@@ -123,113 +94,37 @@ def main(
     """Select targets, build samples and write shards + manifest.json (atomically)."""
     with user_errors():
         from ngsim_pipeline.build import build
-        from ngsim_pipeline.errors import NgsimError
-        from ngsim_pipeline.params import PRESETS, TASKS
+        from ngsim_pipeline.notes import build_report
+        from ngsim_pipeline.params import resolve
 
-        if task is not None and task not in TASKS:
-            raise NgsimError(f"--task expects one of {', '.join(TASKS)}, got {task!r}")
-        preset = preset or {"mtp": "paper-mtp", "cslstm": "cslstm"}.get(task or "stp", "paper")
-        if preset not in PRESETS:
-            raise NgsimError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
-        task = task or PRESETS[preset].task
         overrides = _parse_overrides(set_ or [])
-        if "task" in overrides:
-            raise NgsimError(
-                f"--set task={overrides['task']}: the task is chosen with --task (and its preset)"
+        params = resolve(
+            task=task,
+            preset=preset,
+            overrides=overrides,
+            split=split,
+            val_size=val_size,
+            test_size=test_size,
+            seed=seed,
+        )
+        with rich_progress(not quiet) as on_progress:
+            result = build(
+                inputs,
+                out,
+                params=params,
+                location=location,
+                segment=segment,
+                force=force,
+                on_progress=on_progress,
+                twin=twin,
             )
         val_size_given = val_size is not None or "val_size" in overrides
-        for name, value in (
-            ("split", split),
-            ("val_size", val_size),
-            ("test_size", test_size),
-            ("seed", seed),
-        ):
-            if value is not None:
-                overrides[name] = str(value)
-        params = PRESETS[preset].with_overrides(overrides | {"task": task})
-        result = build(
-            inputs,
-            out,
-            params=params,
-            location=location,
-            segment=segment,
-            force=force,
-            progress=not quiet,
-            twin=twin,
-        )
+        blocks = build_report(result.manifest, result.out_dir, val_size_given=val_size_given)
     if result.ingest_report is not None:
         print_ingest(result.skipped, result.ingest_report)
-    manifest = result.manifest
-    if manifest["task"] == "cslstm":
-        _print_cslstm(manifest, result.out_dir)
-        if profile:
-            _print_profile(result)
-        return
-    _print_findings(manifest)
-    if manifest["task"] == "mtp":
-        console.print(_mtp_funnel(manifest))
-    else:
-        console.print(_target_funnel(manifest))
-        source = _read_from(manifest)
-        for seg, counts in manifest["funnel"].items():
-            console.print(
-                f"{seg}: {counts['T5']:,} of {counts['vehicles']:,} vehicles are targets"
-                f" (read from the {source.get(seg, '?')} file)"
-            )
-    counts = manifest["counts"]
-    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
-    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
-    split = manifest["split"]
-    if counts["samples"] and split["val_fell_back_to_paper_share"] and val_size_given:
-        console.print(
-            f"[yellow]note:[/] --val-size {size_text(split['requested_val_size'])} is half the"
-            f" samples or more; validation uses the paper's share: {split['n_val']:,}"
-        )
-    for note in split_landing_notes(manifest):
-        console.print(f"[yellow]note:[/] {note}")
-    console.print(f"wrote {len(manifest['shards'])} shard(s) and manifest.json to {result.out_dir}")
+    print_blocks(blocks)
     if profile:
         _print_profile(result)
-
-
-def _target_funnel(manifest: dict) -> Table:
-    """STP: the vehicles still selected after each criterion, per segment."""
-    table = Table(
-        title="Target funnel: vehicles still selected after each criterion",
-        caption=_funnel_caption(manifest["params"]),
-    )
-    table.add_column("segment", no_wrap=True)
-    table.add_column("read from")
-    for column in ("vehicles", "T1", "T2", "T3", "T4", "T5"):
-        table.add_column(column, justify="right")
-    source = _read_from(manifest)
-    for seg, counts in manifest["funnel"].items():
-        table.add_row(
-            seg,
-            source.get(seg, ""),
-            *(f"{counts[k]:,}" for k in ("vehicles", "T1", "T2", "T3", "T4", "T5")),
-        )
-    return table
-
-
-def _mtp_funnel(manifest: dict) -> Table:
-    """MTP: ego frames, their slots that became targets (or why not), surrounding vehicles."""
-    counts, params = manifest["counts"], manifest["params"]
-    table = Table(title="MTP funnel: ego frames to samples")
-    table.add_column("step")
-    table.add_column("count", justify="right")
-    table.add_row(
-        f"ego frames (every {params['mtp_frame_step']} frame(s))", f"{counts['ego_frames']:,}"
-    )
-    table.add_row("ego slots that are targets", f"{counts['targets']:,}")
-    for reason, n in counts["ego_slots_not_targets"].items():
-        table.add_row(f"  not a target: {reason}", f"{n:,}")
-    table.add_row("surrounding vehicles kept", f"{counts['surrounding']:,}")
-    table.add_row(
-        f"  beyond the cap of {params['mtp_max_surrounding']}", f"{counts['surrounding_dropped']:,}"
-    )
-    table.add_row(f"samples (>= {params['mtp_min_targets']} target(s))", f"{counts['samples']:,}")
-    return table
 
 
 def _print_profile(result) -> None:
@@ -249,40 +144,3 @@ def _print_profile(result) -> None:
         rows = "(view)" if run.rows is None else f"{run.rows:,}"
         relations.add_row(run.name, rows, f"{run.seconds:.2f}")
     console.print(relations)
-
-
-def _print_cslstm(manifest: dict, out_dir: Path) -> None:
-    """Per recording and split: rows, samples, labels, grid occupancy; skipped segments."""
-    table = Table(title="CS-LSTM protocol: kept rows (samples) per recording and split")
-    for column in ("ds", "segment", "split", "vehicles", "rows", "samples", "lat L/R", "brake"):
-        table.add_column(column, justify="left" if column in ("segment", "split") else "right")
-    table.add_column("cells / sample", justify="right")
-    by_ds = {s["segment"]: s["ds_id"] for s in manifest["segments"]}
-    for segment, splits in manifest["counts"]["by_recording"].items():
-        for split in ("train", "val", "test"):
-            c = splits.get(split)
-            if c is None:
-                continue
-            per_sample = c["occupied_cells"] / c["n_samples"] if c["n_samples"] else 0.0
-            table.add_row(
-                str(by_ds[segment]),
-                segment,
-                split,
-                f"{c['n_vehicles']:,}",
-                f"{c['n_rows']:,}",
-                f"{c['n_samples']:,}",
-                f"{c['lat_left']:,}/{c['lat_right']:,}",
-                f"{c['lon_braking']:,}",
-                f"{per_sample:.2f}",
-            )
-    console.print(table)
-    for s in manifest["segments"]:
-        if not s["is_built"]:
-            console.print(f"skipped {s['segment']}: {s['skip_reason']}")
-    counts = manifest["counts"]
-    by_split = ", ".join(f"{k} {v:,}" for k, v in counts["samples_by_split"].items())
-    console.print(f"samples: {counts['samples']:,} ({by_split or 'none'})")
-    console.print(
-        f"wrote {len(manifest['shards'])} shard(s), {len(manifest['tracks'])} tracks file(s)"
-        f" and manifest.json to {out_dir}"
-    )

@@ -10,7 +10,6 @@ import typer
 from cli._console import console, user_errors
 
 app = typer.Typer()
-FORMATS = ("cslstm-mat",)
 
 
 @app.command("export")
@@ -27,19 +26,10 @@ def main(
 ) -> None:
     """Write a `--preset cslstm` build as CS-LSTM's three `.mat` files (atomically)."""
     with user_errors():
-        from ngsim_pipeline.errors import NgsimError
-
-        if fmt not in FORMATS:
-            raise NgsimError(f"--format expects one of {', '.join(FORMATS)}, got {fmt!r}")
-        try:
-            from ngsim_pipeline.cslstm_export import export_cslstm_mat
-        except ImportError as exc:  # scipy is the `mat` extra
-            raise NgsimError(
-                f"the .mat export needs scipy: pip install 'ngsim-pipeline[mat]' ({exc})"
-            ) from None
+        from ngsim_pipeline.export import export
 
         def done(split: str, rows: int) -> None:
             console.print(f"{split}: {rows:,} rows")
 
-        paths = export_cslstm_mat(build_dir, out, force=force, on_split=done)
+        paths = export(build_dir, out, fmt, force=force, on_split=done)
     console.print(f"wrote {', '.join(p.name for p in paths)} to {out}")

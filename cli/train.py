@@ -35,7 +35,8 @@ def main(
     ] = "default",
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
     task: Annotated[
-        str | None, typer.Option(help="stp or mtp; checked against the build (default: its own).")
+        str | None,
+        typer.Option(help="stp, mtp or cslstm; checked against the build (default: its own)."),
     ] = None,
 ) -> None:
     """Train on the build's train split, validating on its val split, into RUN.

@@ -14,6 +14,7 @@ import duckdb
 
 from ngsim_pipeline.sql_files import SqlRelation, pipeline_relations
 
+INSPECT_DB_NAME = "inspect.duckdb"  # a build's inspection database, beside its manifest
 _ALIAS = "inspect_target"
 
 

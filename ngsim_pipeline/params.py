@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from ngsim_pipeline.sources.segments import LOCATIONS
+from ngsim_pipeline.tasks import TASKS as _TASK_FOLDERS
+from ngsim_pipeline.tasks import all_presets, get_task, preset_params
 
-# Every task the pipeline builds; a new task is added here (and gets its preset below).
-TASKS = ("stp", "mtp", "cslstm")
+# Every task the pipeline builds (the table in ngsim_pipeline/tasks names them).
+TASKS = tuple(_TASK_FOLDERS)
 SPLITS = ("random", "vehicle")
 _INT32_MAX = 2**31 - 1
 _COUNT_MAX = 2**53  # a sample count, exact in the DOUBLE that holds val_size
@@ -128,6 +131,10 @@ class BuildParams:
 
     def with_overrides(self, overrides: dict[str, str]) -> BuildParams:
         """A copy with fields set from text (`--set name=value`), converted by field type."""
+        return self.replace(**self._from_text(overrides))
+
+    def _from_text(self, overrides: Mapping[str, str]) -> dict[str, Any]:
+        """Field values from text, converted by the type of the field's current value."""
         from ngsim_pipeline.errors import NgsimError
 
         fields = {f.name: f for f in dataclasses.fields(self)}
@@ -151,7 +158,7 @@ class BuildParams:
             except ValueError:
                 kind = type(current).__name__
                 raise NgsimError(f"parameter {name} expects {kind}, got {text!r}") from None
-        return self.replace(**changes)
+        return changes
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (tuples as lists), keys sorted."""
@@ -269,30 +276,63 @@ def check_params(params: BuildParams) -> None:
         raise NgsimError(f"invalid parameter: {problems[0]}")
 
 
-PAPER_PRESET = BuildParams()
-# The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
-PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
-# The CS-LSTM protocol: both sites; the loader's t_h 30, t_f 50, d_s 2 (16 + 25 points).
-CSLSTM_PRESET = BuildParams(
-    task="cslstm",
-    combined_locations=("us-101", "i-80"),
-    history_frames=30,
-    future_frames=50,
-    history_step_frames=2,
-    future_step_frames=2,
-)
-PRESETS: dict[str, BuildParams] = {
-    "paper": PAPER_PRESET,
-    "paper-mtp": PAPER_MTP_PRESET,
-    "cslstm": CSLSTM_PRESET,
-}
+PAPER_PRESET = BuildParams()  # the defaults: the paper's STP preset
+
+
+def resolve(
+    *,
+    task: str | None = None,
+    preset: str | None = None,
+    overrides: Mapping[str, str] | None = None,
+    **typed: Any,
+) -> BuildParams:
+    """The parameters of a build: a task and its preset, `--set` text, then typed values.
+
+    ``task`` defaults to the preset's, ``preset`` to the task's own (the first it declares);
+    ``overrides`` are field values as text (converted by field type); ``typed`` are field
+    values already typed (None: not given), which win over ``overrides``.
+    """
+    from ngsim_pipeline.errors import NgsimError
+
+    if task is not None and task not in TASKS:
+        raise NgsimError(f"--task expects one of {', '.join(TASKS)}, got {task!r}")
+    if preset is None:
+        preset = next(iter(get_task(task or PAPER_PRESET.task).presets))
+    base = preset_params(preset)
+    if base is None:
+        known = ", ".join(all_presets())
+        raise NgsimError(f"unknown preset {preset!r}; known: {known}")
+    texts = dict(overrides or {})
+    if "task" in texts:
+        raise NgsimError(
+            f"--set task={texts['task']}: the task is chosen with --task (and its preset)"
+        )
+    given = {name: value for name, value in typed.items() if value is not None}
+    changes = base._from_text({k: v for k, v in texts.items() if k not in given})
+    for name, value in given.items():
+        if name not in {f.name for f in dataclasses.fields(BuildParams)}:
+            raise NgsimError(f"unknown parameter {name!r}")
+        default = getattr(base, name)
+        # as `--set` would: a whole number for a float field stays a float
+        is_float = isinstance(default, float) and isinstance(value, int)
+        changes[name] = float(value) if is_float and not isinstance(value, bool) else value
+    return base.replace(**changes | {"task": task or base.task})
+
+
+def __getattr__(name: str) -> Any:
+    """The presets, declared by their task folders, under the names they always had."""
+    aliases = {"PAPER_MTP_PRESET": "paper-mtp", "CSLSTM_PRESET": "cslstm"}
+    if name == "PRESETS":
+        return all_presets()
+    if name in aliases:
+        return preset_params(aliases[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BuildParams",
-    "CSLSTM_PRESET",
-    "PAPER_MTP_PRESET",
     "PAPER_PRESET",
-    "PRESETS",
     "TASKS",
     "check_params",
+    "resolve",
 ]

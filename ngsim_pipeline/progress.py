@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from rich.console import Console
 from rich.progress import (
     BarColumn,
@@ -12,6 +14,15 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.table import Column
+
+
+class ProgressCallback(Protocol):
+    """How library work reports progress: `done` of `total` (None: unknown) in `step`."""
+
+    def __call__(self, step: str, done: float, total: float | None, detail: str = "") -> None:
+        """Report that `step` has reached `done` of `total`."""
+        ...
+
 
 progress_console = Console(stderr=True)
 LABEL_WIDTH = 32  # a progress label longer than this is cut, so the bars keep their place

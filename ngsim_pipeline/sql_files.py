@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ngsim_pipeline.tasks import get_task, task_names
+
 _PARAMETER = re.compile(r"\$([a-z_][a-z0-9_]*)")
 _LINE_COMMENT = re.compile(r"--[^\n]*")
 _PREFIX = re.compile(r"^\d+_")
@@ -14,9 +16,12 @@ _TASK_LINE = re.compile(r"^-- task: ([a-z, ]+)$", re.MULTILINE)
 _STREAMED_LINE = re.compile(r"^-- streamed: ([a-z_, ]+)$", re.MULTILINE)
 _VIEW_LINE = re.compile(r"^-- materialised as: view$", re.MULTILINE)
 _INSPECTED_VIEW_LINE = re.compile(r"^-- inspected as: view$", re.MULTILINE)
-TASKS = ("stp", "mtp", "cslstm")
-# A file without a `-- task:` line belongs to the paper's two tasks; CS-LSTM names its own.
-DEFAULT_TASKS = ("stp", "mtp")
+TASKS = task_names()  # the table's names (ngsim_pipeline/tasks), for callers of this module
+
+
+def unmarked_tasks() -> tuple[str, ...]:
+    """The tasks that run a file without a `-- task:` line (the shared selection layers)."""
+    return tuple(name for name in TASKS if get_task(name).runs_unmarked_sql)
 
 
 @dataclass(frozen=True)
@@ -36,10 +41,11 @@ class SqlRelation:
 
     @property
     def tasks(self) -> tuple[str, ...]:
-        """The tasks whose builds run this file (a `-- task:` header line; default stp, mtp)."""
+        """The tasks whose builds run this file (a `-- task:` header line, else the tasks that
+        run unmarked files)."""
         found = _TASK_LINE.search(self.header_text)
         if found is None:
-            return DEFAULT_TASKS
+            return unmarked_tasks()
         return tuple(task.strip() for task in found.group(1).split(","))
 
     @property

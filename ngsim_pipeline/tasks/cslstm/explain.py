@@ -7,6 +7,11 @@ from pathlib import Path
 
 from ngsim_pipeline.explain import one_vehicle
 from ngsim_pipeline.inspect import open_build
+from ngsim_pipeline.report import Block, Line, line
+
+# The protocol's label codes (lat_maneuver, lon_maneuver of the shards).
+LAT_LABELS = {1: "keep", 2: "left", 3: "right"}
+LON_LABELS = {1: "normal", 2: "braking"}
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,40 @@ class CslstmVehicleExplanation:
         if self.split == "val":
             return f"ul1 {self.ul1} < id {self.vehicle_id} <= ul2 {self.ul2}"
         return f"id {self.vehicle_id} > ul2 {self.ul2}"
+
+    def blocks(self) -> list[Block]:
+        """The split and its rule, the rows kept and dropped, the kept rows' labels."""
+        out: list[Block] = [
+            Line(
+                (
+                    (f"vehicle {self.vehicle_id}", "bold"),
+                    (
+                        f" in {self.segment} (ds_id {self.ds_id}): {self.split}"
+                        f" ({self.split_rule()}; top id {self.top_id:,})",
+                        "",
+                    ),
+                )
+            ),
+            line(f"  rows: {self.n_rows:,}, frames {self.first_frame} .. {self.last_frame}"),
+        ]
+        if self.kept_frames:
+            first, last = self.kept_frames
+            out.append(
+                Line((("  ", ""), (f"kept: {self.kept:,} rows, frames {first} .. {last}", "green")))
+            )
+        else:
+            out.append(Line((("  ", ""), ("kept: none", "red"))))
+        for run in self.dropped:
+            text = (
+                f"dropped, {run.reason}: {run.rows:,} row(s), frames"
+                f" {run.first_frame} .. {run.last_frame}"
+            )
+            out.append(Line((("  ", ""), (text, "red"))))
+        lat = ", ".join(f"{LAT_LABELS[k]} {n:,}" for k, n in self.lat_counts.items())
+        lon = ", ".join(f"{LON_LABELS[k]} {n:,}" for k, n in self.lon_counts.items())
+        if self.kept:
+            out.append(line(f"  labels of kept rows: lateral {lat}; longitudinal {lon}"))
+        return out
 
 
 def explain_cslstm_vehicle(

@@ -1,0 +1,25 @@
+"""MTP: an ego, its targets and surrounding vehicles per sample (SPEC §4, docs/mtp.md)."""
+
+from __future__ import annotations
+
+from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.tasks import Task
+from ngsim_pipeline.tasks.mtp.manifest import mtp_sections
+from ngsim_pipeline.tasks.mtp.report import mtp_report
+from ngsim_pipeline.tasks.mtp.shards import SORT_KEYS, mtp_schema, write_mtp_shards
+
+# The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
+PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
+
+TASK = Task(
+    name="mtp",
+    summary="mtp: multi-trajectory (§4)",
+    presets={"paper-mtp": PAPER_MTP_PRESET},
+    runs_unmarked_sql=True,
+    sort_keys=SORT_KEYS,
+    shard_schema=mtp_schema,
+    write_shards=write_mtp_shards,
+    manifest_sections=mtp_sections,
+    report=mtp_report,
+    split_unit="ego vehicle",
+)

@@ -1,0 +1,68 @@
+"""The STP shards (SPEC §5): their columns, and the writer that gathers their arrays."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import duckdb
+import pyarrow as pa
+
+from ngsim_pipeline.params import BuildParams
+from ngsim_pipeline.shard_sink import ShardSink
+from ngsim_pipeline.shards import ShardFile, ShardLayout, column, fixed
+from ngsim_pipeline.tasks.stp.arrays import (
+    N_SLOTS,
+    SLOT_COLUMNS,
+    load_positions,
+    sample_blocks,
+    sample_table,
+)
+
+SORT_KEYS = ("segment", "target_id", "frame")
+
+
+def stp_schema(params: BuildParams) -> pa.Schema:
+    """The STP shard schema of SPEC §5, list widths from the parameters."""
+    points, future = params.history_points, params.future_points
+    return pa.schema(
+        [
+            column("segment", pa.string()),
+            column("target_id", pa.int32()),
+            column("frame", pa.int32()),
+            column("lc_frame", pa.int32()),
+            column("lc_direction", pa.string()),
+            column("split", pa.string()),
+            column("slot_ids", fixed(pa.int32(), N_SLOTS)),
+            column("hist", fixed(pa.float32(), N_SLOTS * points * 2)),
+            column("hist_mask", fixed(pa.bool_(), N_SLOTS)),
+            column("fut", fixed(pa.float32(), future * 2)),
+            column("origin", fixed(pa.float64(), 2)),
+            column("slot_lane", fixed(pa.int8(), N_SLOTS)),
+            column("slot_size", fixed(pa.float32(), N_SLOTS * 2)),
+            column("n_neighbours", pa.int8()),
+        ]
+    )
+
+
+def write_stp_shards(
+    con: duckdb.DuckDBPyConnection,
+    out_dir: Path,
+    params: BuildParams,
+    schema: pa.Schema,
+    layout: ShardLayout,
+    on_part: Callable[[int, int], None] | None,
+) -> list[ShardFile]:
+    """The STP samples in shard order, their arrays gathered a row group at a time."""
+    with ShardSink(out_dir, schema, layout) as sink:
+        xy = load_positions(con)
+        order = ", ".join((*SORT_KEYS, "slot"))
+        slots = con.sql(
+            f"select {', '.join(SLOT_COLUMNS)} from shard_samples order by {order}"
+        ).to_arrow_table()
+        blocks = list(sample_blocks(slots, layout.rows_per_row_group))
+        for done, block in enumerate(blocks, start=1):
+            sink.add(sample_table(block, xy, params, schema))
+            if on_part is not None:
+                on_part(done, len(blocks))
+        return sink.close()
