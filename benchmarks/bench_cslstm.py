@@ -51,7 +51,7 @@ _result = {{"seconds": time.perf_counter() - started,
 
 EXPORT = """
 import time
-from ngsim_pipeline.cslstm_export import export_cslstm_mat
+from ngsim_pipeline.tasks.cslstm.export import export_cslstm_mat
 started = time.perf_counter()
 export_cslstm_mat({build!r}, {out!r}, force=True)
 _result = {{"seconds": time.perf_counter() - started}}

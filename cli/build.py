@@ -95,7 +95,7 @@ def main(
     with user_errors():
         from ngsim_pipeline.build import build
         from ngsim_pipeline.notes import build_report
-        from ngsim_pipeline.params import resolve
+        from ngsim_pipeline.presets import resolve
 
         overrides = _parse_overrides(set_ or [])
         params = resolve(

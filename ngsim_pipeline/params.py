@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from ngsim_pipeline.sources.segments import LOCATIONS
 from ngsim_pipeline.tasks import TASKS as _TASK_FOLDERS
-from ngsim_pipeline.tasks import all_presets, get_task, preset_params
+from ngsim_pipeline.tasks import all_presets, preset_params
 
 # Every task the pipeline builds (the table in ngsim_pipeline/tasks names them).
 TASKS = tuple(_TASK_FOLDERS)
@@ -131,9 +130,9 @@ class BuildParams:
 
     def with_overrides(self, overrides: dict[str, str]) -> BuildParams:
         """A copy with fields set from text (`--set name=value`), converted by field type."""
-        return self.replace(**self._from_text(overrides))
+        return self.replace(**self.parse_overrides(overrides))
 
-    def _from_text(self, overrides: Mapping[str, str]) -> dict[str, Any]:
+    def parse_overrides(self, overrides: dict[str, str]) -> dict[str, Any]:
         """Field values from text, converted by the type of the field's current value."""
         from ngsim_pipeline.errors import NgsimError
 
@@ -279,46 +278,6 @@ def check_params(params: BuildParams) -> None:
 PAPER_PRESET = BuildParams()  # the defaults: the paper's STP preset
 
 
-def resolve(
-    *,
-    task: str | None = None,
-    preset: str | None = None,
-    overrides: Mapping[str, str] | None = None,
-    **typed: Any,
-) -> BuildParams:
-    """The parameters of a build: a task and its preset, `--set` text, then typed values.
-
-    ``task`` defaults to the preset's, ``preset`` to the task's own (the first it declares);
-    ``overrides`` are field values as text (converted by field type); ``typed`` are field
-    values already typed (None: not given), which win over ``overrides``.
-    """
-    from ngsim_pipeline.errors import NgsimError
-
-    if task is not None and task not in TASKS:
-        raise NgsimError(f"--task expects one of {', '.join(TASKS)}, got {task!r}")
-    if preset is None:
-        preset = next(iter(get_task(task or PAPER_PRESET.task).presets))
-    base = preset_params(preset)
-    if base is None:
-        known = ", ".join(all_presets())
-        raise NgsimError(f"unknown preset {preset!r}; known: {known}")
-    texts = dict(overrides or {})
-    if "task" in texts:
-        raise NgsimError(
-            f"--set task={texts['task']}: the task is chosen with --task (and its preset)"
-        )
-    given = {name: value for name, value in typed.items() if value is not None}
-    changes = base._from_text({k: v for k, v in texts.items() if k not in given})
-    for name, value in given.items():
-        if name not in {f.name for f in dataclasses.fields(BuildParams)}:
-            raise NgsimError(f"unknown parameter {name!r}")
-        default = getattr(base, name)
-        # as `--set` would: a whole number for a float field stays a float
-        is_float = isinstance(default, float) and isinstance(value, int)
-        changes[name] = float(value) if is_float and not isinstance(value, bool) else value
-    return base.replace(**changes | {"task": task or base.task})
-
-
 def __getattr__(name: str) -> Any:
     """The presets, declared by their task folders, under the names they always had."""
     aliases = {"PAPER_MTP_PRESET": "paper-mtp", "CSLSTM_PRESET": "cslstm"}
@@ -334,5 +293,4 @@ __all__ = [
     "PAPER_PRESET",
     "TASKS",
     "check_params",
-    "resolve",
 ]

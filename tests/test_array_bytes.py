@@ -16,8 +16,8 @@ import pytest
 from ngsim_pipeline.build import build
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS
 
 
 @pytest.fixture(scope="module")

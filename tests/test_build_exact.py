@@ -15,8 +15,9 @@ import pytest
 from ngsim_pipeline.build import build
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS, shard_paths
+from ngsim_pipeline.shards import shard_paths
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS
 from tests.reference import stp_reference as ref
 
 MINUTES = 3.0

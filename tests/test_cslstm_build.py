@@ -13,11 +13,11 @@ import pytest
 
 from model.cslstm.data import CslstmSplit
 from ngsim_pipeline.build import INSPECT_DB_NAME, build
-from ngsim_pipeline.cslstm_export import MAT_FILES, export_cslstm_mat
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import CSLSTM_PRESET, PAPER_PRESET
 from ngsim_pipeline.shards import build_files
 from ngsim_pipeline.synth import synthesize
+from ngsim_pipeline.tasks.cslstm.export import MAT_FILES, export_cslstm_mat
 from tests.cslstm_loader_port import MatSplit
 from tests.reference.cslstm_reference import SPLITS, build_reference
 

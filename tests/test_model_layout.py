@@ -3,7 +3,6 @@ imports the core's entry points; old run folders still resume and evaluate."""
 
 from __future__ import annotations
 
-import ast
 import csv
 import json
 from pathlib import Path
@@ -20,77 +19,16 @@ from tests.shard_factory import (
     one_thread,  # noqa: F401  (fixture)
     write_build,
 )
+from tests.support.layout import find_cycle
+from tests.support.layout import import_graph as package_import_graph
 
 ROOT = Path(model.__file__).parent
 ENTRY_POINTS = {"model.train", "model.evaluate", "model.plots"}
 
 
-def _module_name(path: Path, root: Path) -> str:
-    parts = path.relative_to(root.parent).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def _is_type_checking(node: ast.If) -> bool:
-    test = node.test
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
-    )
-
-
-def _imports(path: Path, modules: set[str]) -> set[str]:
-    """The ``model`` modules a file imports at run time (anywhere, ``TYPE_CHECKING`` aside)."""
-    found: set[str] = set()
-
-    def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
-            for child in node.orelse:
-                visit(child)
-            return
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names if a.name.split(".")[0] == "model")
-        elif (
-            isinstance(node, ast.ImportFrom)
-            and node.module
-            and node.level == 0
-            and node.module.split(".")[0] == "model"
-        ):
-            for a in node.names:
-                sub = f"{node.module}.{a.name}"
-                found.add(sub if sub in modules else node.module)
-        for child in ast.iter_child_nodes(node):
-            visit(child)
-
-    visit(ast.parse(path.read_text(encoding="utf-8")))
-    return found
-
-
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     """module -> the ``model`` modules it imports, for every module under ``root``."""
-    files = {_module_name(p, root): p for p in sorted(root.rglob("*.py"))}
-    return {name: _imports(path, set(files)) & set(files) - {name} for name, path in files.items()}
-
-
-def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    """One import cycle of ``graph`` as a list of modules (first repeated last), or None."""
-    state: dict[str, int] = {}  # 1 on the stack, 2 done
-    stack: list[str] = []
-
-    def visit(node: str) -> list[str] | None:
-        state[node] = 1
-        stack.append(node)
-        for nxt in sorted(graph.get(node, ())):
-            if state.get(nxt) == 1:
-                return [*stack[stack.index(nxt) :], nxt]
-            if nxt not in state and (cycle := visit(nxt)):
-                return cycle
-        stack.pop()
-        state[node] = 2
-        return None
-
-    for node in sorted(graph):
-        if node not in state and (cycle := visit(node)):
-            return cycle
-    return None
+    return package_import_graph(root)
 
 
 def _leaves() -> dict[str, str]:

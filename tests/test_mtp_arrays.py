@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ngsim_pipeline import mtp_arrays
+from ngsim_pipeline.tasks.mtp import arrays as mtp_arrays
 
 
 def _by_loop(sample, node, vehicle, centre_sample, slot_vehicles) -> np.ndarray:

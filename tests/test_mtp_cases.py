@@ -6,7 +6,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from ngsim_pipeline.shards import N_TARGET_PLACES, write_shards
+from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.tasks.mtp.arrays import N_TARGET_PLACES
 from tests.mtp_cases import MTP_CASES, MtpCase
 from tests.pipeline_harness import run_sql_pipeline
 from tests.reference.mtp_reference import mtp_edges

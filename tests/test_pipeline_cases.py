@@ -7,7 +7,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS, shard_paths, write_shards
+from ngsim_pipeline.shards import shard_paths, write_shards
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS
 from tests.pipeline_harness import run_sql_pipeline
 from tests.stp_cases import CASES, Case
 

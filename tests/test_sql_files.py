@@ -32,7 +32,8 @@ def test_the_pipeline_has_its_layers_in_order() -> None:
     parallel = ("samples_mtp", "samples_cslstm")  # beside samples_stp, in name order
     order = [layer for layer in dict.fromkeys(layers) if layer not in parallel]
     assert order == [layer for layer in LAYERS if layer in order]
-    assert pipeline_relations("stp")[-1].name == "shard_samples"
+    marts = [r.name for r in pipeline_relations("stp") if r.layer == "marts"]
+    assert marts == ["shard_samples", "stp_counts"]
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -1,4 +1,4 @@
-"""The STP writer's layout step (ngsim_pipeline.stp_arrays) on hand-made slot rows."""
+"""The STP writer's layout step (ngsim_pipeline.tasks.stp.arrays) on hand-made slot rows."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pytest
 
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import stp_schema
-from ngsim_pipeline.stp_arrays import N_SLOTS, sample_blocks, sample_table
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS, sample_blocks, sample_table
+from ngsim_pipeline.tasks.stp.shards import stp_schema
 
 
 def _slots(n_samples: int, drop_last_slot: bool = False) -> pa.Table:

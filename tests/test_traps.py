@@ -13,10 +13,10 @@ import pytest
 from typer.testing import CliRunner
 
 from cli.main import app
-from ngsim_pipeline.explain import explain_vehicle
 from ngsim_pipeline.ingest import load_tracks
 from ngsim_pipeline.params import PAPER_PRESET
 from ngsim_pipeline.sources.integrity import SPLIT_ID_STRIDE, integrity_warnings
+from ngsim_pipeline.tasks.stp.explain import explain_vehicle
 from tests.ingest_fixtures import make_rows, write_csv, write_txt
 from tests.stp_cases import lane_changer, track
 

@@ -50,7 +50,6 @@ class Task:
     """What one task declares; the core builds, describes and explains through it."""
 
     name: str
-    summary: str  # one line for `--task` help
     # name -> parameters; the first is the task's own (`--task` without `--preset`)
     presets: Mapping[str, BuildParams]
     # runs the sql/ files without a `-- task:` line (the shared selection layers)

@@ -43,7 +43,6 @@ def _export_mat(build_dir: Path, out_dir: Path, **options: object) -> list[Path]
 
 TASK = Task(
     name="cslstm",
-    summary="cslstm: the CS-LSTM protocol",
     presets={"cslstm": CSLSTM_PRESET},
     runs_unmarked_sql=False,
     sort_keys=SORT_KEYS,

@@ -13,7 +13,6 @@ PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
 
 TASK = Task(
     name="mtp",
-    summary="mtp: multi-trajectory (§4)",
     presets={"paper-mtp": PAPER_MTP_PRESET},
     runs_unmarked_sql=True,
     sort_keys=SORT_KEYS,

@@ -11,7 +11,6 @@ from ngsim_pipeline.tasks.stp.shards import SORT_KEYS, stp_schema, write_stp_sha
 
 TASK = Task(
     name="stp",
-    summary="stp: single-trajectory (SPEC §3)",
     presets={"paper": PAPER_PRESET},
     runs_unmarked_sql=True,
     sort_keys=SORT_KEYS,
