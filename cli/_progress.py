@@ -46,9 +46,14 @@ def rich_progress(enabled: bool = True) -> Iterator[ProgressCallback | None]:
     bars: dict[str, TaskID] = {}
 
     def update(step: str, done: float, total: float | None, detail: str = "") -> None:
+        if not bars:  # started at the first report: nothing shows before work begins
+            display.start()
         if step not in bars:
             bars[step] = display.add_task(step, total=total, detail=detail)
         display.update(bars[step], completed=done, total=total, detail=detail)
 
-    with display:
+    try:
         yield update
+    finally:
+        if bars:
+            display.stop()

@@ -10,7 +10,7 @@ import polars as pl
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.report import Block
-from ngsim_pipeline.tasks import get_task
+from ngsim_pipeline.tasks import all_tasks, get_task
 
 
 class Explanation(Protocol):
@@ -40,5 +40,8 @@ def explain(build_dir: str | Path, vehicle_id: int, segment: str | None = None) 
     with open_build(build_dir) as built:  # names what is wrong with the folder, if anything
         task = get_task(built.manifest["task"])
     if task.explain is None:
-        raise NgsimError(f"{build_dir}: `ngsim explain` knows nothing of {task.name} builds")
+        explained = ", ".join(t.name for t in all_tasks() if t.explain is not None)
+        raise NgsimError(
+            f"{build_dir}: a {task.name} build; `ngsim explain` explains {explained} builds"
+        )
     return task.explain(build_dir, vehicle_id, segment)

@@ -33,8 +33,6 @@ TASKS: dict[str, str] = {
 # the in-memory pipeline spills to a scratch folder. Keeps an STP or MTP build under 4 GB.
 DEFAULT_MEMORY_LIMIT_MB = 3000
 
-OnPart = Callable[[int, int], None]
-
 
 @dataclass(frozen=True)
 class Exporter:
