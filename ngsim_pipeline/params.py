@@ -12,9 +12,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from ngsim_pipeline.sources.segments import LOCATIONS
+from ngsim_pipeline.tasks import TASKS as _TASK_FOLDERS
+from ngsim_pipeline.tasks import all_presets, preset_params
 
-# Every task the pipeline builds; a new task is added here (and gets its preset below).
-TASKS = ("stp", "mtp", "cslstm")
+# Every task the pipeline builds (the table in ngsim_pipeline/tasks names them).
+TASKS = tuple(_TASK_FOLDERS)
 SPLITS = ("random", "vehicle")
 _INT32_MAX = 2**31 - 1
 _COUNT_MAX = 2**53  # a sample count, exact in the DOUBLE that holds val_size
@@ -128,6 +130,10 @@ class BuildParams:
 
     def with_overrides(self, overrides: dict[str, str]) -> BuildParams:
         """A copy with fields set from text (`--set name=value`), converted by field type."""
+        return self.replace(**self.parse_overrides(overrides))
+
+    def parse_overrides(self, overrides: dict[str, str]) -> dict[str, Any]:
+        """Field values from text, converted by the type of the field's current value."""
         from ngsim_pipeline.errors import NgsimError
 
         fields = {f.name: f for f in dataclasses.fields(self)}
@@ -151,7 +157,7 @@ class BuildParams:
             except ValueError:
                 kind = type(current).__name__
                 raise NgsimError(f"parameter {name} expects {kind}, got {text!r}") from None
-        return self.replace(**changes)
+        return changes
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (tuples as lists), keys sorted."""
@@ -269,30 +275,22 @@ def check_params(params: BuildParams) -> None:
         raise NgsimError(f"invalid parameter: {problems[0]}")
 
 
-PAPER_PRESET = BuildParams()
-# The paper's MTP split is 80/20 (533,564 train, 133,392 validation samples).
-PAPER_MTP_PRESET = BuildParams(task="mtp", val_size=0.2)
-# The CS-LSTM protocol: both sites; the loader's t_h 30, t_f 50, d_s 2 (16 + 25 points).
-CSLSTM_PRESET = BuildParams(
-    task="cslstm",
-    combined_locations=("us-101", "i-80"),
-    history_frames=30,
-    future_frames=50,
-    history_step_frames=2,
-    future_step_frames=2,
-)
-PRESETS: dict[str, BuildParams] = {
-    "paper": PAPER_PRESET,
-    "paper-mtp": PAPER_MTP_PRESET,
-    "cslstm": CSLSTM_PRESET,
-}
+PAPER_PRESET = BuildParams()  # the defaults: the paper's STP preset
+
+
+def __getattr__(name: str) -> Any:
+    """The presets, declared by their task folders, under the names they always had."""
+    aliases = {"PAPER_MTP_PRESET": "paper-mtp", "CSLSTM_PRESET": "cslstm"}
+    if name == "PRESETS":
+        return all_presets()
+    if name in aliases:
+        return preset_params(aliases[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BuildParams",
-    "CSLSTM_PRESET",
-    "PAPER_MTP_PRESET",
     "PAPER_PRESET",
-    "PRESETS",
     "TASKS",
     "check_params",
 ]

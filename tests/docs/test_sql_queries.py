@@ -55,7 +55,7 @@ def test_the_answers_are_the_builds(us101: Path, monkeypatch) -> None:
     manifest = json.loads((us101 / "manifest.json").read_text())
     runner = CliRunner()
     splits = runner.invoke(
-        app, ["sql", "us101", "select split, count(*) as samples from int_samples group by 1",
+        app, ["sql", "us101", "select split, count(*) as samples from int_stp_samples group by 1",
               "--format", "json"],
     )  # fmt: skip
     got = {row["split"]: row["samples"] for row in json.loads(splits.output)}
@@ -63,7 +63,7 @@ def test_the_answers_are_the_builds(us101: Path, monkeypatch) -> None:
     assert got == {k: v for k, v in by_split.items() if v} and sum(got.values()) > 0
     rejected = runner.invoke(
         app, ["sql", "us101", "select reject_reason, count(*) as candidates from"
-              " int_candidates_judged group by 1 order by 1", "--format", "csv"],
+              " int_stp_candidates_judged group by 1 order by 1", "--format", "csv"],
     )  # fmt: skip
     rows = list(csv.DictReader(io.StringIO(rejected.output)))
     assert {r["reject_reason"]: int(r["candidates"]) for r in rows if r["reject_reason"]} == (

@@ -1,5 +1,5 @@
 """A `--preset cslstm` build of a synthetic US-101 + I-80 pair: shards and tracks agree
-exactly with the plain-Python reference (tests/support/reference/cslstm_reference.py), the `.mat`
+exactly with the plain-Python reference (tests/reference/cslstm_reference.py), the `.mat`
 export holds what contract §7 says, and the native loader agrees row for row with a
 plain port of §8 run on the exported files."""
 
@@ -13,11 +13,11 @@ import pytest
 
 from model.cslstm.data import CslstmSplit
 from ngsim_pipeline.build import INSPECT_DB_NAME, build
-from ngsim_pipeline.cslstm_export import MAT_FILES, export_cslstm_mat
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import CSLSTM_PRESET, PAPER_PRESET
 from ngsim_pipeline.shards import build_files
 from ngsim_pipeline.synth import synthesize
+from ngsim_pipeline.tasks.cslstm.export import MAT_FILES, export_cslstm_mat
 from tests.support.cslstm_loader_port import MatSplit
 from tests.support.reference.cslstm_reference import SPLITS, build_reference
 

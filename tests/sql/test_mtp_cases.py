@@ -6,7 +6,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from ngsim_pipeline.shards import N_TARGET_PLACES, write_shards
+from ngsim_pipeline.shards import write_shards
+from ngsim_pipeline.tasks.mtp.arrays import N_TARGET_PLACES
 from tests.support.mtp_cases import MTP_CASES, MtpCase
 from tests.support.pipeline_harness import run_sql_pipeline
 from tests.support.reference.mtp_reference import mtp_edges

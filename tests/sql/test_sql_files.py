@@ -34,9 +34,8 @@ def test_the_pipeline_has_its_layers_in_order() -> None:
     parallel = ("samples_mtp", "samples_cslstm")  # beside samples_stp, in name order
     order = [layer for layer in dict.fromkeys(layers) if layer not in parallel]
     assert order == [layer for layer in LAYERS if layer in order]
-    assert [r.name for r in pipeline_relations("stp") if r.layer != "compat"][-1] == (
-        "stp_shard_samples"
-    )
+    marts = [r.name for r in pipeline_relations("stp") if r.layer == "marts"]
+    assert marts == ["stp_shard_samples", "stp_counts"]
 
 
 @pytest.mark.parametrize("task", TASKS)

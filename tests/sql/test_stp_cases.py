@@ -1,4 +1,4 @@
-"""The SQL pipeline on the hand-made boundary cases of tests/support/stp_cases.py."""
+"""The SQL pipeline on the hand-made boundary cases of tests/stp_cases.py."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS, shard_paths, write_shards
+from ngsim_pipeline.shards import shard_paths, write_shards
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS
 from tests.support.pipeline_harness import run_sql_pipeline
 from tests.support.stp_cases import CASES, Case
 

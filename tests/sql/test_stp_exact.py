@@ -1,7 +1,7 @@
 """The DuckDB build agrees with the independent reference on synthetic recordings.
 
 A synthetic US-101 recording goes through the whole chain (file -> ingest -> sql/ ->
-shards); the reference (tests/support/reference, plain Python from the SPEC's text) is run on
+shards); the reference (tests/reference, plain Python from the SPEC's text) is run on
 the build's own `tracks` and must find the same funnel, targets, lane changes,
 candidates, sample set, slot ids, split and array values (within 1e-4 ft).
 """
@@ -15,8 +15,9 @@ import pytest
 from ngsim_pipeline.build import build
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.shards import N_SLOTS, shard_paths
+from ngsim_pipeline.shards import shard_paths
 from ngsim_pipeline.synth import SynthConfig, simulate, write_recording
+from ngsim_pipeline.tasks.stp.arrays import N_SLOTS
 from tests.support.reference import stp_reference as ref
 
 MINUTES = 3.0
