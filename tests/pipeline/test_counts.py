@@ -33,7 +33,10 @@ def _built(recording: Path, out: Path, preset: str, **changes) -> Path:
 def test_stp_counts(recording: Path, tmp_path: Path) -> None:
     out = _built(recording, tmp_path / "stp", "paper")
     with open_build(out) as built:
-        samples, judged = built.relation("int_stp_samples"), built.relation("int_stp_candidates_judged")
+        samples, judged = (
+            built.relation("int_stp_samples"),
+            built.relation("int_stp_candidates_judged"),
+        )
         expected = {
             "samples": samples.height,
             "samples_by_split": _by(built.relation("int_sample_splits"), "split"),
