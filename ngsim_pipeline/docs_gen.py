@@ -11,72 +11,13 @@ import re
 
 import pyarrow as pa
 
-# The one place the schemas are read from (re-point this import when they move).
 from ngsim_pipeline import shards as schemas
 from ngsim_pipeline.params import PRESETS, BuildParams
 from ngsim_pipeline.sql_files import pipeline_relations
+from ngsim_pipeline.tasks import DocumentedFile, all_tasks
 
 _BLOCK = re.compile(r"(<!-- generated: ([a-z0-9-]+) -->\n)(.*?)(<!-- end generated -->)", re.S)
 
-# Unit and meaning of every column, per file kind; a test fails when a schema gains a
-# column this does not describe (or loses one it does).
-COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
-    "stp": {
-        "segment": ("", "the recording, e.g. `us-101/0750am-0805am`"),
-        "target_id": ("", "slot 0's vehicle id"),
-        "frame": ("frame (0.1 s)", "the current frame `t`"),
-        "lc_frame": ("frame (0.1 s)", "the target's lane-change frame"),
-        "lc_direction": ("", "`left` or `right`"),
-        "split": ("", "`train`, `val` (or `test`)"),
-        "slot_ids": ("", "vehicle id per slot 0-8, 0 = empty"),
-        "hist": ("ft", "history `[slot, step, xy]`, relative to the target at `t`, 0 = empty"),
-        "hist_mask": ("", "which slots are present"),
-        "fut": ("ft", "the target's future `[step, xy]`, relative to the target at `t`"),
-        "origin": ("ft", "the target's absolute `local_x, local_y` at `t`"),
-        "slot_lane": ("", "lane of each slot's vehicle at `t`, 0 = empty"),
-        "slot_size": ("ft", "`[slot, (length, width)]`, 0 = empty"),
-        "n_neighbours": ("", "non-empty slots 1-8"),
-    },
-    "mtp": {
-        "segment": ("", "the recording"),
-        "ego_id": ("", "node 0's vehicle id"),
-        "frame": ("frame (0.1 s)", "the current frame `t`"),
-        "split": ("", "`train`, `val` (or `test`)"),
-        "node_ids": ("", "vehicle id per node, 0 = empty"),
-        "node_role": ("", "0 ego, 1 target, 2 surrounding, -1 empty"),
-        "hist": ("ft", "history `[node, step, xy]`, relative to the ego at `t`"),
-        "hist_mask": ("", "which nodes are present"),
-        "fut": ("ft", "`[target place 1-8, step, xy]`, relative to the ego, 0 = empty"),
-        "fut_mask": ("", "which target places hold a target"),
-        "node_slots": ("", "per centre (ego, targets 1-8): node index of its slots 1-8, -1 none"),
-        "origin": ("ft", "the ego's absolute `local_x, local_y` at `t`"),
-        "node_lane": ("", "lane at `t`, 0 = empty"),
-        "node_size": ("ft", "`[node, (length, width)]`, 0 = empty"),
-        "n_targets": ("", "target places filled"),
-        "n_surrounding": ("", "surrounding nodes kept"),
-        "surrounding_dropped": ("", "surrounding vehicles beyond `mtp_max_surrounding`"),
-    },
-    "cslstm": {
-        "ds_id": ("", "the recording's dataset id, 1-6"),
-        "vehicle_id": ("", "the vehicle"),
-        "frame": ("frame (0.1 s)", "the row's frame"),
-        "local_x": ("ft", "lateral position, float32"),
-        "local_y": ("ft", "position along the road, float32"),
-        "lane_id": ("", "the lane, capped at 6 on US-101"),
-        "lat_maneuver": ("", "1 keep, 2 left, 3 right"),
-        "lon_maneuver": ("", "1 normal, 2 braking"),
-        "grid": ("", "vehicle id per grid cell (3 lanes x 13 cells), 0 = empty"),
-        "split": ("", "`train`, `val` or `test`"),
-    },
-    "cslstm-tracks": {
-        "split": ("", "`train`, `val` or `test`"),
-        "ds_id": ("", "the recording's dataset id"),
-        "vehicle_id": ("", "the vehicle"),
-        "frames": ("frame (0.1 s)", "every frame of the vehicle, ascending"),
-        "x": ("ft", "`local_x` per frame, float32"),
-        "y": ("ft", "`local_y` per frame, float32"),
-    },
-}
 
 # Meaning of each key-value metadata entry every shard file carries.
 METADATA: dict[str, str] = {
@@ -94,17 +35,25 @@ METADATA: dict[str, str] = {
 }
 
 
+def documented_files() -> dict[str, DocumentedFile]:
+    """Every file kind a build writes (`stp`, `mtp`, `cslstm`, `cslstm-tracks`), from the tasks."""
+    return {kind: file for task in all_tasks() for kind, file in task.documented_files.items()}
+
+
+def default_preset(kind: str) -> str:
+    """The preset a file kind's page shows: the first of the task that writes it."""
+    for task in all_tasks():
+        if kind in task.documented_files:
+            return next(iter(task.presets))
+    raise ValueError(f"unknown file kind {kind!r}")
+
+
 def schema_of(kind: str, params: BuildParams) -> pa.Schema:
     """The Arrow schema of one file kind (`stp`, `mtp`, `cslstm`, `cslstm-tracks`)."""
-    if kind == "stp":
-        return schemas.stp_schema(params)
-    if kind == "mtp":
-        return schemas.mtp_schema(params)
-    if kind == "cslstm":
-        return schemas.cslstm_schema(params)
-    if kind == "cslstm-tracks":
-        return schemas.cslstm_tracks_schema()
-    raise ValueError(f"unknown file kind {kind!r}")
+    files = documented_files()
+    if kind not in files:
+        raise ValueError(f"unknown file kind {kind!r}")
+    return files[kind].schema(params)
 
 
 def type_text(kind: pa.DataType) -> str:
@@ -127,7 +76,7 @@ def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
 def schema_table(kind: str, preset: str | BuildParams) -> str:
     """One file kind's columns at a preset (a name or parameters): name, type, unit, meaning."""
     schema = schema_of(kind, PRESETS[preset] if isinstance(preset, str) else preset)
-    described = COLUMNS[kind]
+    described = documented_files()[kind].columns
     rows = []
     for field in schema:
         unit, meaning = described[field.name]
@@ -193,10 +142,10 @@ def relations_table() -> str:
 def generated_blocks() -> dict[str, str]:
     """Every generated block of the docs (except the CLI's), by name."""
     return {
-        "stp-schema": schema_table("stp", "paper"),
-        "mtp-schema": schema_table("mtp", "paper-mtp"),
-        "cslstm-schema": schema_table("cslstm", "cslstm"),
-        "cslstm-tracks-schema": schema_table("cslstm-tracks", "cslstm"),
+        **{
+            f"{kind}-schema": schema_table(kind, default_preset(kind))
+            for kind in documented_files()
+        },
         "shard-metadata": metadata_table(),
         "relations": relations_table(),
     }

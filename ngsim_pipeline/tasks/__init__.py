@@ -44,6 +44,14 @@ class Exporter:
 
 
 @dataclass(frozen=True)
+class DocumentedFile:
+    """A kind of file a build writes, as docs/output.md shows it."""
+
+    schema: Callable[[BuildParams], pa.Schema]
+    columns: Mapping[str, tuple[str, str]]  # column -> (unit, meaning)
+
+
+@dataclass(frozen=True)
 class Task:
     """What one task declares; the core builds, describes and explains through it."""
 
@@ -63,6 +71,8 @@ class Task:
     derived_params: Callable[[BuildParams], dict[str, Any]] = lambda p: {}
     duckdb_settings: Mapping[str, object] = field(default_factory=dict)  # set after ingest
     memory_limit_mb: int = DEFAULT_MEMORY_LIMIT_MB
+    # the files' schemas and column meanings for the docs, by file kind
+    documented_files: Mapping[str, DocumentedFile] = field(default_factory=dict)
     # (build_dir, vehicle_id, segment) -> an explanation with `blocks()`
     explain: Callable[..., Any] | None = None
     exporters: Mapping[str, Exporter] = field(default_factory=dict)

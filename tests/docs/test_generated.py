@@ -10,9 +10,10 @@ import pytest
 
 from cli.reference import cli_reference, commands
 from ngsim_pipeline import docs_gen
-from ngsim_pipeline.docs_gen import COLUMNS, METADATA, block_names, fill, schema_of
+from ngsim_pipeline.docs_gen import METADATA, block_names, documented_files, fill, schema_of
 from ngsim_pipeline.params import PRESETS
 from ngsim_pipeline.sql_files import pipeline_relations
+from ngsim_pipeline.tasks import DocumentedFile
 from tests.docs.pages import DOCS
 
 
@@ -50,19 +51,21 @@ def test_fill_replaces_a_stale_block() -> None:
     assert new == "a\n<!-- generated: relations -->\nnew\n<!-- end generated -->\nb\n"
 
 
-@pytest.mark.parametrize("kind", sorted(COLUMNS))
+@pytest.mark.parametrize("kind", sorted(documented_files()))
 def test_every_column_is_described(kind: str) -> None:
     for preset in PRESETS.values():
-        assert [f.name for f in schema_of(kind, preset)] == list(COLUMNS[kind])
+        assert [f.name for f in schema_of(kind, preset)] == list(documented_files()[kind].columns)
 
 
 def test_a_column_without_a_description_fails(monkeypatch) -> None:
-    real = docs_gen.schemas.stp_schema
+    real = docs_gen.documented_files()["stp"]
 
     def wider(params):
-        return pa.schema([*real(params), pa.field("extra", pa.int8())])
+        return pa.schema([*real.schema(params), pa.field("extra", pa.int8())])
 
-    monkeypatch.setattr(docs_gen.schemas, "stp_schema", wider)
+    monkeypatch.setattr(
+        docs_gen, "documented_files", lambda: {"stp": DocumentedFile(wider, real.columns)}
+    )
     with pytest.raises(KeyError, match="extra"):
         docs_gen.schema_table("stp", "paper")
 

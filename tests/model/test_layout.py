@@ -28,7 +28,7 @@ ENTRY_POINTS = {"model.train", "model.evaluate", "model.plots"}
 
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     """module -> the ``model`` modules it imports, for every module under ``root``."""
-    return package_import_graph(root)
+    return package_import_graph(root, type_checking=True)  # no circle even for the type checker
 
 
 def _leaves() -> dict[str, str]:

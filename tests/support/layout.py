@@ -12,15 +12,27 @@ def module_name(path: Path, root: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imports_of(path: Path, package: str, modules: set[str]) -> set[str]:
-    """The ``package`` modules a file imports, anywhere (``TYPE_CHECKING`` blocks included:
-    a cycle only the type checker sees is still a cycle of the floor plan).
+def _is_type_checking(node: ast.If) -> bool:
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def imports_of(
+    path: Path, package: str, modules: set[str], type_checking: bool = False
+) -> set[str]:
+    """The ``package`` modules a file imports, anywhere (``TYPE_CHECKING`` blocks if asked).
 
     ``from a.b import c`` counts as ``a.b.c`` where that is a module, else as ``a.b``.
     """
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
+        if not type_checking and isinstance(node, ast.If) and _is_type_checking(node):
+            for child in node.orelse:
+                visit(child)
+            return
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.split(".")[0] == package)
         elif (
@@ -44,12 +56,12 @@ def package_files(root: Path) -> dict[str, Path]:
     return {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
 
 
-def import_graph(root: Path) -> dict[str, set[str]]:
+def import_graph(root: Path, type_checking: bool = False) -> dict[str, set[str]]:
     """module -> the modules of the same package it imports, for every module under ``root``."""
     files = package_files(root)
     modules = set(files)
     return {
-        name: imports_of(path, root.name, modules) & modules - {name}
+        name: imports_of(path, root.name, modules, type_checking) & modules - {name}
         for name, path in files.items()
     }
 

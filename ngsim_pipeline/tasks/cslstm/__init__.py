@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from ngsim_pipeline.params import BuildParams
-from ngsim_pipeline.tasks import Exporter, Task
+from ngsim_pipeline.tasks import DocumentedFile, Exporter, Task
 from ngsim_pipeline.tasks.cslstm.explain import explain_cslstm_vehicle
 from ngsim_pipeline.tasks.cslstm.manifest import cslstm_derived_params, cslstm_sections
 from ngsim_pipeline.tasks.cslstm.report import cslstm_report
 from ngsim_pipeline.tasks.cslstm.shards import (
+    COLUMN_DOCS,
     SORT_KEYS,
+    TRACKS_COLUMN_DOCS,
     cslstm_schema,
+    cslstm_tracks_schema,
     write_cslstm_shards,
     write_more_files,
 )
@@ -46,6 +49,10 @@ TASK = Task(
     presets={"cslstm": CSLSTM_PRESET},
     runs_unmarked_sql=False,
     sort_keys=SORT_KEYS,
+    documented_files={
+        "cslstm": DocumentedFile(cslstm_schema, COLUMN_DOCS),
+        "cslstm-tracks": DocumentedFile(lambda params: cslstm_tracks_schema(), TRACKS_COLUMN_DOCS),
+    },
     shard_schema=cslstm_schema,
     write_shards=write_cslstm_shards,
     manifest_sections=cslstm_sections,

@@ -99,3 +99,30 @@ def write_more_files(
 ) -> dict[str, list[ShardFile]]:
     """The files a CS-LSTM build holds beside its shards, by manifest key: its tracks."""
     return {"tracks": write_cslstm_tracks(con, out_dir, layout=layout)}
+
+
+# Unit and meaning of every column, for docs/output.md (a test fails when the schema
+# gains a column this does not describe, or loses one it does).
+COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "ds_id": ("", "the recording's dataset id, 1-6"),
+    "vehicle_id": ("", "the vehicle"),
+    "frame": ("frame (0.1 s)", "the row's frame"),
+    "local_x": ("ft", "lateral position, float32"),
+    "local_y": ("ft", "position along the road, float32"),
+    "lane_id": ("", "the lane, capped at 6 on US-101"),
+    "lat_maneuver": ("", "1 keep, 2 left, 3 right"),
+    "lon_maneuver": ("", "1 normal, 2 braking"),
+    "grid": ("", "vehicle id per grid cell (3 lanes x 13 cells), 0 = empty"),
+    "split": ("", "`train`, `val` or `test`"),
+}
+
+# Unit and meaning of every column, for docs/output.md (a test fails when the schema
+# gains a column this does not describe, or loses one it does).
+TRACKS_COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "split": ("", "`train`, `val` or `test`"),
+    "ds_id": ("", "the recording's dataset id"),
+    "vehicle_id": ("", "the vehicle"),
+    "frames": ("frame (0.1 s)", "every frame of the vehicle, ascending"),
+    "x": ("ft", "`local_x` per frame, float32"),
+    "y": ("ft", "`local_y` per frame, float32"),
+}

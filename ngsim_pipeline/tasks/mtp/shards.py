@@ -83,3 +83,26 @@ def write_mtp_shards(
             if on_part is not None:
                 on_part(done, len(windows))
         return sink.close()
+
+
+# Unit and meaning of every column, for docs/output.md (a test fails when the schema
+# gains a column this does not describe, or loses one it does).
+COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "segment": ("", "the recording"),
+    "ego_id": ("", "node 0's vehicle id"),
+    "frame": ("frame (0.1 s)", "the current frame `t`"),
+    "split": ("", "`train`, `val` (or `test`)"),
+    "node_ids": ("", "vehicle id per node, 0 = empty"),
+    "node_role": ("", "0 ego, 1 target, 2 surrounding, -1 empty"),
+    "hist": ("ft", "history `[node, step, xy]`, relative to the ego at `t`"),
+    "hist_mask": ("", "which nodes are present"),
+    "fut": ("ft", "`[target place 1-8, step, xy]`, relative to the ego, 0 = empty"),
+    "fut_mask": ("", "which target places hold a target"),
+    "node_slots": ("", "per centre (ego, targets 1-8): node index of its slots 1-8, -1 none"),
+    "origin": ("ft", "the ego's absolute `local_x, local_y` at `t`"),
+    "node_lane": ("", "lane at `t`, 0 = empty"),
+    "node_size": ("ft", "`[node, (length, width)]`, 0 = empty"),
+    "n_targets": ("", "target places filled"),
+    "n_surrounding": ("", "surrounding nodes kept"),
+    "surrounding_dropped": ("", "surrounding vehicles beyond `mtp_max_surrounding`"),
+}

@@ -66,3 +66,23 @@ def write_stp_shards(
             if on_part is not None:
                 on_part(done, len(blocks))
         return sink.close()
+
+
+# Unit and meaning of every column, for docs/output.md (a test fails when the schema
+# gains a column this does not describe, or loses one it does).
+COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "segment": ("", "the recording, e.g. `us-101/0750am-0805am`"),
+    "target_id": ("", "slot 0's vehicle id"),
+    "frame": ("frame (0.1 s)", "the current frame `t`"),
+    "lc_frame": ("frame (0.1 s)", "the target's lane-change frame"),
+    "lc_direction": ("", "`left` or `right`"),
+    "split": ("", "`train`, `val` (or `test`)"),
+    "slot_ids": ("", "vehicle id per slot 0-8, 0 = empty"),
+    "hist": ("ft", "history `[slot, step, xy]`, relative to the target at `t`, 0 = empty"),
+    "hist_mask": ("", "which slots are present"),
+    "fut": ("ft", "the target's future `[step, xy]`, relative to the target at `t`"),
+    "origin": ("ft", "the target's absolute `local_x, local_y` at `t`"),
+    "slot_lane": ("", "lane of each slot's vehicle at `t`, 0 = empty"),
+    "slot_size": ("ft", "`[slot, (length, width)]`, 0 = empty"),
+    "n_neighbours": ("", "non-empty slots 1-8"),
+}
