@@ -102,7 +102,7 @@ def _child(kind: str, path: str, db: str) -> None:
         con.execute("create table t as select * from read_csv($p)", {"p": path})
         con.close()
     else:
-        ingest([path], db, progress=False)
+        ingest([path], db)
     seconds = time.perf_counter() - start
     print(json.dumps({"seconds": seconds, "peak_mib": _peak_mib()}))
 

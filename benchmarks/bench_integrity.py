@@ -29,7 +29,8 @@ INGEST = """
 import sys, time
 sys.path.insert(0, {here!r})
 from bench_ingest import _peak_mib
-import ngsim_pipeline.ingest as ingest_module
+import ngsim_pipeline.ingest.load as ingest_module
+from ngsim_pipeline.ingest import ingest
 if {without!r}:
     ingest_module.find_runs = lambda con, *a, **k: con.execute(
         "create or replace table id_runs as select 1 as id_run"
@@ -39,7 +40,7 @@ if {without!r}:
         for seg in files
     }}
 started = time.perf_counter()
-ingest_module.ingest([{path!r}], {db!r}, progress=False)
+ingest([{path!r}], {db!r})
 _result = {{"seconds": time.perf_counter() - started, "peak_mib": _peak_mib()}}
 """
 

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from cli._console import console, err_console, run
-from ngsim_pipeline.download import LOCATIONS, PORTAL_URL, RECORD_NAME, DownloadOptions, download
-from ngsim_pipeline.progress import short_label
+from cli._console import console, run
+from cli._progress import rich_progress
+from ngsim_pipeline.download import PORTAL_URL, RECORD_NAME, DownloadOptions, download
+from ngsim_pipeline.progress import ProgressCallback
+from ngsim_pipeline.sources.segments import LOCATIONS
 
 app = typer.Typer()
 
@@ -37,28 +39,15 @@ def main(
     """Fetch NGSIM (dataset 8ect-6jqj) per location; rerun the same command to resume."""
     locations = [*(location or []), *(more_locations or [])] or ["us-101"]
     options = DownloadOptions(base_url=base_url, page_size=page_size, retries=retries)
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:,.0f}/{task.total:,.0f} {task.fields[unit]}"),
-        TextColumn("{task.fields[rate]}"),
-        TimeRemainingColumn(),
-        console=err_console,
-        disable=quiet,
-    ) as bar:
-        tasks: dict[str, int] = {}
-
-        def progress(name: str, done: int, total: int | None) -> None:
-            if name not in tasks:
-                unit = "bytes" if name.endswith(".zip") else "rows"
-                tasks[name] = bar.add_task(short_label(name), total=total, unit=unit, rate="")
-                bar.reset(tasks[name], total=total, completed=done)
-            bar.update(tasks[name], completed=done, total=total)
-            task = bar.tasks[tasks[name]]
-            rate = f"{task.speed:,.0f} {task.fields['unit']}/s" if task.speed else ""
-            bar.update(tasks[name], rate=rate)
-
-        done = run(download, out, locations, zips=zips, options=options, progress=progress)
+    with rich_progress(not quiet) as shown:
+        done = run(
+            download,
+            out,
+            locations,
+            zips=zips,
+            options=options,
+            on_progress=None if shown is None else _with_rate(shown),
+        )
     for item in done:
         what = f"{item.rows:,} rows" if item.rows is not None else f"{item.size:,} bytes"
         note = " (resumed)" if item.resumed else " (already there)" if item.already_there else ""
@@ -66,3 +55,17 @@ def main(
             f"{out / item.name}: {what}, sha256 {item.sha256[:16]}…{note}", highlight=False
         )
     console.print(f"verified and recorded in {out / RECORD_NAME}", highlight=False)
+
+
+def _with_rate(shown: ProgressCallback) -> ProgressCallback:
+    """The download's progress, with its unit and rate (rows/s or bytes/s) as the detail."""
+    started: dict[str, tuple[float, float]] = {}
+
+    def on_progress(step: str, done: float, total: float | None, detail: str = "") -> None:
+        t0, done0 = started.setdefault(step, (time.monotonic(), done))
+        unit = "bytes" if step.endswith(".zip") else "rows"
+        seconds = time.monotonic() - t0
+        rate = f", {(done - done0) / seconds:,.0f} {unit}/s" if seconds > 0 else ""
+        shown(step, done, total, f"{unit}{rate}")
+
+    return on_progress

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from cli._console import console, err_console, run
+from cli._progress import rich_progress
 from cli._report import print_ingest
 from ngsim_pipeline.ingest import ingest
 
@@ -51,9 +52,16 @@ def main(
     from ngsim_pipeline.params import PAPER_PRESET
     from ngsim_pipeline.sources.integrity import integrity_warnings
 
-    result = run(
-        ingest, inputs, db, location=location, segment=segment, progress=progress, twin=twin
-    )
+    with rich_progress(progress) as on_progress:
+        result = run(
+            ingest,
+            inputs,
+            db,
+            location=location,
+            segment=segment,
+            on_progress=on_progress,
+            twin=twin,
+        )
     print_ingest(result.skipped, result.report)
     for line in integrity_warnings(
         result.report.iter_rows(named=True),

@@ -1,4 +1,8 @@
-"""Publishing a folder so that a kill at any moment leaves the old one or the new one."""
+"""Atomic files and folders, fsync and file hashing: a kill at any moment leaves the old or the new.
+
+The one place for these: a file is written beside its target and renamed over it; a folder
+is staged beside its target and swapped in; both are flushed to disk before the rename.
+"""
 
 from __future__ import annotations
 
@@ -6,16 +10,88 @@ import contextlib
 import ctypes
 import ctypes.util
 import errno
+import hashlib
+import json
 import os
 import re
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
+from typing import IO, Any
 
 from ngsim_pipeline.errors import NgsimError
 
 _PARTIAL = ".partial-"
 _RENAME_NOREPLACE = 1  # linux/fs.h
 _RENAME_EXCHANGE = 2
+_HASH_BLOCK = 1 << 22
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 (hex) of a file's bytes, read in 4 MiB blocks (hashlib lets go of the GIL)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as handle:
+        while block := handle.read(_HASH_BLOCK):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def fsync_handle(handle: IO[bytes]) -> None:
+    """Flush an open file's buffers and its data to disk."""
+    handle.flush()
+    os.fsync(handle.fileno())
+
+
+def fsync_file(path: Path) -> None:
+    """Flush a written file's data to disk (before a rename publishes it)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_tree(folder: Path) -> None:
+    """Flush every file under `folder`, so that the rename publishes complete data after a crash."""
+    for path in sorted(Path(folder).rglob("*")):
+        if path.is_file():
+            fsync_file(path)
+
+
+@contextlib.contextmanager
+def atomic_writer(path: Path) -> Iterator[IO[bytes]]:
+    """A binary handle whose bytes replace `path` in one rename when the block ends cleanly.
+
+    The bytes go to a temporary file beside `path` (same file system); it is flushed to disk,
+    then renamed over `path`. On any error the temporary file is removed and `path` is untouched.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as handle:
+            yield handle
+            fsync_handle(handle)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Replace `path` with `data` atomically (temporary file, fsync, rename)."""
+    with atomic_writer(path) as handle:
+        handle.write(data)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Replace `path` with UTF-8 `text` atomically."""
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json_atomic(path: Path, value: Any) -> None:
+    """Replace `path` with `value` as JSON (indent 2, sorted keys, trailing newline) atomically."""
+    write_text_atomic(path, json.dumps(value, indent=2, sort_keys=True) + "\n")
 
 
 def partial_dir(target: Path) -> Path:

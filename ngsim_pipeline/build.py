@@ -220,7 +220,7 @@ def _load(
         paths,
         location=location,
         segment=segment,
-        progress=progress,
+        on_progress=None,
         twin=twin,
         params=params,
     )

@@ -28,13 +28,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
+from ngsim_pipeline.atomic import file_sha256, fsync_handle, write_json_atomic
 from ngsim_pipeline.errors import NgsimError
-from ngsim_pipeline.shards import file_sha256
+from ngsim_pipeline.progress import ProgressCallback
+from ngsim_pipeline.sources.segments import LOCATIONS
 
 DATASET_ID = "8ect-6jqj"
 PORTAL_URL = "https://data.transportation.gov"
 RECORD_NAME = "download.json"
-LOCATIONS = ("us-101", "i-80", "lankershim", "peachtree")
 # The export's 25 columns in its own order (ngsim-facts §1c), as the API's field names.
 FIELDS = (
     "vehicle_id", "frame_id", "total_frames", "global_time", "local_x", "local_y",
@@ -46,7 +47,6 @@ FIELDS = (
 _ZIP_WORDS = {"us-101": "us-101", "i-80": "i-80", "lankershim": "lankershim", "peachtree": "peach"}
 
 T = TypeVar("T")
-Progress = Callable[[str, int, int | None], None]  # (label, done, total)
 
 
 @dataclass(frozen=True)
@@ -151,19 +151,11 @@ def _appending(path: Path, size: int) -> Iterator[io.BufferedWriter]:
         yield handle
 
 
-def _write_json(path: Path, value: dict[str, Any]) -> None:
-    temp = path.with_name(path.name + ".tmp")
-    temp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(temp, path)
-
-
-def _sync(handle: io.BufferedWriter) -> None:
-    handle.flush()
-    os.fsync(handle.fileno())
-
-
 def download_rows(
-    out_dir: Path, location: str, options: DownloadOptions, progress: Progress | None = None
+    out_dir: Path,
+    location: str,
+    options: DownloadOptions,
+    on_progress: ProgressCallback | None = None,
 ) -> Downloaded:
     """One location's rows as a combined CSV `ngsim-LOCATION.csv`, page by page, resumable."""
     location = _check_location(location)
@@ -196,11 +188,11 @@ def download_rows(
             if state["bytes"] == 0:
                 handle.write((",".join(FIELDS) + "\n").encode("utf-8"))
             handle.write(data)
-            _sync(handle)
+            fsync_handle(handle)
             state = state | {"rows": state["rows"] + rows, "bytes": handle.tell()}
-            _write_json(checkpoint, state)
-            if progress is not None:
-                progress(name, state["rows"], expected)
+            write_json_atomic(checkpoint, state)
+            if on_progress is not None:
+                on_progress(name, state["rows"], expected)
             # a short page ends nothing by itself: the next offset asks for the rest
             if rows == 0 or state["rows"] >= expected:
                 break
@@ -226,7 +218,9 @@ def zip_attachments(options: DownloadOptions) -> list[dict[str, str]]:
         raise NgsimError(f"{url}: no attachment list in the dataset's metadata ({exc})") from None
 
 
-def _fetch_range(url: str, path: Path, options: DownloadOptions, progress: Progress | None) -> int:
+def _fetch_range(
+    url: str, path: Path, options: DownloadOptions, on_progress: ProgressCallback | None
+) -> int:
     """Append the bytes of `url` after those already in `path`; the full size."""
     have = path.stat().st_size if path.exists() else 0
     headers = {"Range": f"bytes={have}-"} if have else {}
@@ -238,9 +232,9 @@ def _fetch_range(url: str, path: Path, options: DownloadOptions, progress: Progr
         with _appending(path, have) as handle:
             while block := response.read(1 << 20):
                 handle.write(block)
-                if progress is not None:
-                    progress(path.name.removesuffix(".part"), handle.tell(), total)
-            _sync(handle)
+                if on_progress is not None:
+                    on_progress(path.name.removesuffix(".part"), handle.tell(), total)
+            fsync_handle(handle)
             size = handle.tell()
     if total is not None and size != total:
         raise ConnectionError(f"{url}: {size:,} of {total:,} bytes")
@@ -248,7 +242,10 @@ def _fetch_range(url: str, path: Path, options: DownloadOptions, progress: Progr
 
 
 def download_zip(
-    out_dir: Path, location: str, options: DownloadOptions, progress: Progress | None = None
+    out_dir: Path,
+    location: str,
+    options: DownloadOptions,
+    on_progress: ProgressCallback | None = None,
 ) -> Downloaded:
     """The per-site zip of one location, resumed with HTTP ranges."""
     location = _check_location(location)
@@ -264,7 +261,7 @@ def download_zip(
     url = f"{options.base_url.rstrip('/')}/api/views/{DATASET_ID}/files/{asset}?{query}"
     partial = out_dir / f"{name}.part"
     resumed = partial.exists() and partial.stat().st_size > 0
-    _with_retries(url, options, lambda: _fetch_range(url, partial, options, progress))
+    _with_retries(url, options, lambda: _fetch_range(url, partial, options, on_progress))
     final = out_dir / name
     os.replace(partial, final)
     return Downloaded(name, None, final.stat().st_size, file_sha256(final), resumed)
@@ -289,9 +286,13 @@ def download(
     *,
     zips: bool = False,
     options: DownloadOptions = DownloadOptions(),
-    progress: Progress | None = None,
+    on_progress: ProgressCallback | None = None,
 ) -> list[Downloaded]:
-    """Fetch each location (rows or zip) into `out_dir` and record it in download.json."""
+    """Fetch each location (rows or zip) into `out_dir` and record it in download.json.
+
+    ``on_progress`` hears one step per file (its name): rows written of the API's count for
+    a combined CSV, bytes of the Content-Length for a zip.
+    """
     out_dir = Path(out_dir)
     if options.page_size < 1:
         raise NgsimError(f"--page-size must be at least 1, got {options.page_size}")
@@ -308,7 +309,7 @@ def download(
             done.append(complete)
             continue
         fetch = download_zip if zips else download_rows
-        item = fetch(out_dir, location, options, progress)
+        item = fetch(out_dir, location, options, on_progress)
         record["files"][item.name] = {
             "location": location,
             "source": options.base_url.rstrip("/"),
@@ -320,6 +321,6 @@ def download(
             "size": item.size,
             "sha256": item.sha256,
         }
-        _write_json(record_path, record)
+        write_json_atomic(record_path, record)
         done.append(item)
     return done

@@ -1,20 +1,16 @@
-"""Progress display for long library work, on stderr so stdout stays for results."""
+"""Progress of long library work, reported through a plain callback (the CLI draws it)."""
 
 from __future__ import annotations
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-from rich.table import Column
+from typing import Any, Protocol
 
-progress_console = Console(stderr=True)
 LABEL_WIDTH = 32  # a progress label longer than this is cut, so the bars keep their place
+
+
+class ProgressCallback(Protocol):
+    """Told how far one named step is: `done` of `total` (None: unknown), and a short detail."""
+
+    def __call__(self, step: str, done: float, total: float | None, detail: str = "") -> None: ...
 
 
 def short_label(text: str, width: int = LABEL_WIDTH) -> str:
@@ -22,20 +18,12 @@ def short_label(text: str, width: int = LABEL_WIDTH) -> str:
     return text if len(text) <= width else "…" + text[-(width - 1) :]
 
 
-def step_progress(enabled: bool = True) -> Progress:
-    """A rich Progress with counts, elapsed time and time left; silent when disabled."""
-    return Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        # a detail of fixed width, cut at its end, so the bar keeps its width and place
-        TextColumn(
-            "{task.fields[detail]}",
-            table_column=Column(width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
-        ),
-        console=progress_console,
-        disable=not enabled,
-        transient=False,
-    )
+def step_progress(enabled: bool = True) -> Any:
+    """Transitional: build.py's rich display until its build() reports through a ProgressCallback.
+
+    Kept (rich imported lazily) only so that this module's callback API can land before
+    build.py moves to it; delete it then: the display is cli/_progress.py's `rich_progress`.
+    """
+    from cli._progress import step_progress_display  # noqa: PLC0415 (transitional)
+
+    return step_progress_display(enabled)

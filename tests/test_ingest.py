@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import threading
 import zipfile
 from pathlib import Path
 
@@ -41,7 +42,7 @@ TYPES = {
 
 def _load(inputs, **kw):
     con = duckdb.connect()
-    result = load_tracks(con, inputs, progress=False, **kw)
+    result = load_tracks(con, inputs, **kw)
     return con, result
 
 
@@ -238,9 +239,9 @@ def test_report_summarises_each_segment(tmp_path: Path):
 def test_ingest_writes_database_and_replaces_it_whole(tmp_path: Path):
     db = tmp_path / "tracks.duckdb"
     one = write_txt(tmp_path / "trajectories-0750am-0805am.txt", make_rows(2, 2))
-    ingest([one], db, progress=False)
+    ingest([one], db)
     two = write_txt(tmp_path / "trajectories-0805am-0820am.txt", make_rows(3, 2))
-    ingest([two], db, progress=False)
+    ingest([two], db)
     with duckdb.connect(str(db), read_only=True) as con:
         assert con.execute("select distinct segment from tracks").fetchall() == [
             ("us-101/0805am-0820am",)
@@ -257,8 +258,8 @@ def test_ingest_writes_database_and_replaces_it_whole(tmp_path: Path):
 
 def test_load_tracks_replaces_tables_in_an_open_connection(tmp_path: Path):
     con = duckdb.connect()
-    load_tracks(con, [write_txt(tmp_path / "us101-0750-0805.txt", make_rows(1, 2))], progress=False)
-    load_tracks(con, [write_txt(tmp_path / "us101-0805-0820.txt", make_rows(2, 2))], progress=False)
+    load_tracks(con, [write_txt(tmp_path / "us101-0750-0805.txt", make_rows(1, 2))])
+    load_tracks(con, [write_txt(tmp_path / "us101-0805-0820.txt", make_rows(2, 2))])
     assert con.execute("select count(*), count(distinct segment) from tracks").fetchone() == (4, 1)
     tables = {t for (t,) in con.execute("select table_name from duckdb_tables()").fetchall()}
     assert tables == {"tracks", "ingest_report", "id_runs"}
@@ -321,9 +322,53 @@ def test_segment_option_rules(tmp_path: Path):
         _load([comb, write_txt(tmp_path / "trajectories-0750am-0805am.txt", make_rows(1, 2))])
 
 
-def test_progress_display_reports_rows_read(tmp_path: Path, capsys):
+def test_progress_reports_each_file_and_its_rows_read(tmp_path: Path):
     path = write_txt(tmp_path / "trajectories-0750am-0805am.txt", make_rows(3, 4))
     con = duckdb.connect()
-    load_tracks(con, [path], progress=True)
-    assert "12 rows" in capsys.readouterr().err
+    calls: list[tuple[str, float, float | None, str]] = []
+    load_tracks(con, [path], on_progress=lambda *args: calls.append(args))
+    steps = list(dict.fromkeys(step for step, *_ in calls))
+    assert steps == ["trajectories-0750am-0805am.txt", "segments, faults, order"]
+    last = [c for c in calls if c[0] == steps[0]][-1]
+    assert last[1:3] == (100.0, 100.0) and last[3].startswith("12 rows, ")
+    assert all(0.0 <= done <= 100.0 and total == 100.0 for _, done, total, _ in calls)
     assert con.execute("select count(*) from tracks").fetchone()[0] == 12
+
+
+def test_rich_progress_shows_rows_read_on_stderr(tmp_path: Path, capsys):
+    from cli._progress import rich_progress
+
+    path = write_txt(tmp_path / "trajectories-0750am-0805am.txt", make_rows(3, 4))
+    with rich_progress(True) as on_progress:
+        load_tracks(duckdb.connect(), [path], on_progress=on_progress)
+    captured = capsys.readouterr()
+    assert "12 rows" in captured.err and "12 rows" not in captured.out
+    with rich_progress(False) as on_progress:
+        assert on_progress is None
+
+
+def test_interrupt_while_polling_joins_the_work_before_it_unwinds():
+    from ngsim_pipeline.ingest.load import run_polled
+
+    interrupted = threading.Event()
+    finished = threading.Event()
+
+    class Polled:  # what run_polled asks of a connection
+        def query_progress(self) -> float:
+            return 50.0
+
+        def interrupt(self) -> None:
+            interrupted.set()
+
+    def work() -> int:
+        interrupted.wait(10)  # a query that runs until DuckDB is told to stop
+        finished.set()
+        raise RuntimeError("INTERRUPT Error: Interrupted!")
+
+    def on_progress(step: str, done: float, total: float | None, detail: str = "") -> None:
+        if done > 0:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_polled(Polled(), on_progress, "a file", work)
+    assert interrupted.is_set() and finished.is_set()  # the work ended before the unwind

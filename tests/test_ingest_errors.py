@@ -236,7 +236,7 @@ def old_db(tmp_path: Path) -> tuple[Path, bytes]:
     """A database from an earlier, good ingest."""
     db = tmp_path / "out.duckdb"
     good = write_txt(tmp_path / "trajectories-0805am-0820am.txt", make_rows(1, 2))
-    ingest([good], db, progress=False)
+    ingest([good], db)
     return db, db.read_bytes()
 
 
@@ -248,7 +248,7 @@ def test_bad_input_names_where_and_keeps_old_db(tmp_path: Path, old_db, case):
     path = make(bad_dir)
     db, before = old_db
     with pytest.raises(NgsimError, match=pattern):
-        ingest([path], db, progress=False)
+        ingest([path], db)
     assert db.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         ["out.duckdb", "in", "trajectories-0805am-0820am.txt"]
@@ -270,7 +270,7 @@ def test_csv_in_folder_that_is_no_ngsim_is_skipped_not_fatal(tmp_path: Path):
     folder.mkdir()
     write_csv(folder / CSV, ROWS)
     (folder / "empty.txt").write_bytes(b"")
-    res = ingest([folder], tmp_path / "x.duckdb", progress=False)
+    res = ingest([folder], tmp_path / "x.duckdb")
     assert res.skipped == ("US-101/empty.txt (the file is empty)",)
 
 
@@ -278,11 +278,11 @@ def test_folder_without_ngsim_files_is_an_error(tmp_path: Path):
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs" / "a.md").write_text("# hello\n")
     with pytest.raises(NgsimError, match=r"no NGSIM file among the inputs \(docs/a.md"):
-        ingest([tmp_path / "docs"], tmp_path / "x.duckdb", progress=False)
+        ingest([tmp_path / "docs"], tmp_path / "x.duckdb")
 
 
 def test_error_while_showing_progress_is_the_same_error(tmp_path: Path):
     path = _bad_value_txt(tmp_path)
     with pytest.raises(NgsimError, match=r"line 3, column 5 \(local_x\)"):
-        ingest([path], tmp_path / "x.duckdb", progress=True)
+        ingest([path], tmp_path / "x.duckdb", on_progress=lambda *args: None)
     assert not (tmp_path / "x.duckdb").exists()

@@ -41,7 +41,7 @@ def independent() -> dict:
 @pytest.fixture(scope="module")
 def loaded():
     con = duckdb.connect()
-    result = load_tracks(con, [FILE], progress=False)
+    result = load_tracks(con, [FILE])
     yield con, result
     con.close()
 

@@ -31,9 +31,9 @@ command, source, out = sys.argv[1:]
 print("ready", flush=True)
 started = time.perf_counter()
 if command == "ingest":
-    ingest([source], out, progress=False)
+    ingest([source], out)
 else:
-    build([source], out, force=True, progress=False)
+    build([source], out, force=True)
 print(time.perf_counter() - started, flush=True)
 """
 # Moments, as fractions of an uninterrupted run's work: early, throughout, and at the end.
@@ -114,9 +114,9 @@ def test_kill_9_keeps_old_outputs_and_the_next_run_cleans_up(tmp_path, monkeypat
 
     # The next runs succeed, and remove what the killed ones left (their pids are gone).
     monkeypatch.setattr("tempfile.tempdir", str(temp))
-    ingest([source], db, progress=False)
+    ingest([source], db)
     assert _db_content(db) == old_db
-    build([source], built, force=True, progress=False)
+    build([source], built, force=True)
     _check_build(built, manifest)
     assert sorted(os.listdir(out)) == ["build", "tracks.duckdb"]
     assert os.listdir(temp) == []

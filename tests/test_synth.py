@@ -309,7 +309,7 @@ def test_every_shape_reads_back_through_ingest(tmp_path, small, fmt):
         name = "ngsim-combined-synthetic.csv"
     path = write_recording(small, tmp_path / name, fmt, **quirks)
     con = duckdb.connect()
-    ingest.load_tracks(con, [path], progress=False)
+    ingest.load_tracks(con, [path])
     segs = con.execute("select distinct segment, location from tracks").fetchall()
     assert segs == [("us-101/0750am-0805am", "us-101")]
     got = con.execute(

@@ -32,7 +32,7 @@ def _segment_csv(folder: Path, rows: list[dict]) -> Path:
 
 def _load(path: Path, **kwargs) -> tuple[duckdb.DuckDBPyConnection, dict]:
     con = duckdb.connect()
-    result = load_tracks(con, [path], progress=False, **kwargs)
+    result = load_tracks(con, [path], **kwargs)
     (row,) = result.report.iter_rows(named=True)
     return con, row
 
