@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import polars as pl
 
+from ngsim_pipeline.atomic import atomic_writer
 from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.synth.columns import Recording
@@ -210,17 +210,14 @@ def write_recording(
     lines = df.select(line.alias("line"))
     eol = "\r\n" if crlf else "\n"
 
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        with open(tmp, "wb") as fh:
+        with atomic_writer(path) as fh:
             if bom:
                 fh.write("\ufeff".encode())
             if fmt != "txt":
                 header = CSV_HEADER if fmt == "csv" else COMBINED_HEADER
                 fh.write((",".join(header) + eol).encode())
             lines.write_csv(fh, include_header=False, quote_style="never", line_terminator=eol)
-        os.replace(tmp, path)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise NgsimError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
