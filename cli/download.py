@@ -65,7 +65,7 @@ def _with_rate(shown: ProgressCallback) -> ProgressCallback:
         t0, done0 = started.setdefault(step, (time.monotonic(), done))
         unit = "bytes" if step.endswith(".zip") else "rows"
         seconds = time.monotonic() - t0
-        rate = f", {(done - done0) / seconds:,.0f} {unit}/s" if seconds > 0 else ""
+        rate = f", {(done - done0) / seconds:,.0f} {unit}/s" if done > done0 else ""
         shown(step, done, total, f"{unit}{rate}")
 
     return on_progress

@@ -135,3 +135,32 @@ def test_unknown_location_is_one_clear_line(tmp_path) -> None:
     result = fetch("http://127.0.0.1:9", tmp_path, "--location", "i-405")
     assert result.exit_code == 1
     assert "unknown location 'i-405'; known: us-101, i-80, lankershim, peachtree" in result.output
+
+
+def test_progress_reports_rows_of_the_api_count_per_page(data, tmp_path) -> None:
+    from ngsim_pipeline.download import DownloadOptions, download
+
+    us_rows = sum(1 for r in data.rows if r[-1] == "us-101")
+    calls: list[tuple] = []
+    with portal(data) as url:
+        download(
+            tmp_path,
+            ["us-101"],
+            options=DownloadOptions(base_url=url, page_size=PAGE),
+            on_progress=lambda *args: calls.append(args),
+        )
+    assert {step for step, *_ in calls} == {"ngsim-us-101.csv"}
+    done = [d for _, d, _ in calls]
+    assert done == sorted(done) and done[-1] == us_rows and len(done) == -(-us_rows // PAGE)
+    assert {total for _, _, total in calls} == {us_rows}
+
+
+def test_cli_progress_is_on_stderr_only(data, tmp_path) -> None:
+    with portal(data) as url:
+        shown = runner.invoke(
+            app,
+            ["download", "--out", str(tmp_path), "--base-url", url, "--page-size", str(PAGE)],
+        )
+    assert shown.exit_code == 0, shown.output
+    assert "rows/s" in shown.stderr and "rows/s" not in shown.stdout
+    assert "verified and recorded in" in shown.stdout
