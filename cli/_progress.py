@@ -7,31 +7,45 @@ from contextlib import contextmanager
 
 from rich.progress import (
     BarColumn,
-    MofNCompleteColumn,
     Progress,
+    ProgressColumn,
+    Task,
     TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
 from rich.table import Column
+from rich.text import Text
 
 from cli._console import err_console
 from ngsim_pipeline.progress import LABEL_WIDTH, ProgressCallback, short_label
+
+
+class _Count(ProgressColumn):
+    """`done/total` with thousands separators; a step out of 100 shows as a percentage."""
+
+    def render(self, task: Task) -> Text:
+        """The count of one bar."""
+        if task.total is None:
+            return Text(f"{task.completed:,.0f}", style="progress.download")
+        if task.total == 100:
+            return Text(f"{task.percentage:>3.0f}%", style="progress.percentage")
+        return Text(f"{task.completed:,.0f}/{task.total:,.0f}", style="progress.download")
 
 
 def step_progress_display(enabled: bool = True) -> Progress:
     """A rich Progress with counts, elapsed time, time left and a detail; silent when disabled."""
     return Progress(
         TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
+        BarColumn(bar_width=20),
+        _Count(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        # a detail of fixed width, cut at its end, so the bar keeps its width and place
+        # the detail last and cut at its end: the bar (of fixed width) keeps its place
         TextColumn(
             "{task.fields[detail]}",
-            table_column=Column(width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
+            table_column=Column(max_width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
         ),
         console=err_console,
         disable=not enabled,
@@ -41,7 +55,10 @@ def step_progress_display(enabled: bool = True) -> Progress:
 
 @contextmanager
 def rich_progress(enabled: bool = True) -> Iterator[ProgressCallback | None]:
-    """A ProgressCallback drawing one rich bar per distinct step on stderr; None when disabled."""
+    """A ProgressCallback drawing one rich bar per distinct step on stderr; None when disabled.
+
+    Steps reported out of a total of 100 (DuckDB's query progress) show as a percentage.
+    """
     if not enabled:
         yield None
         return
