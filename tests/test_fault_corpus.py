@@ -30,7 +30,7 @@ def goods(tmp_path_factory) -> Goods:
     synth.write_recording(synth.simulate(synth.SynthConfig(minutes=1.0, seed=1)), raw, fmt="txt")
     made = Goods(raw=raw, db=root / "good.duckdb", build=root / "good-build")
     ingest([raw], made.db)
-    build([raw], made.build)
+    build([raw], made.build, progress=False)
     return made
 
 

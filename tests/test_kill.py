@@ -33,7 +33,7 @@ started = time.perf_counter()
 if command == "ingest":
     ingest([source], out)
 else:
-    build([source], out, force=True)
+    build([source], out, force=True, progress=False)
 print(time.perf_counter() - started, flush=True)
 """
 # Moments, as fractions of an uninterrupted run's work: early, throughout, and at the end.
@@ -116,7 +116,7 @@ def test_kill_9_keeps_old_outputs_and_the_next_run_cleans_up(tmp_path, monkeypat
     monkeypatch.setattr("tempfile.tempdir", str(temp))
     ingest([source], db)
     assert _db_content(db) == old_db
-    build([source], built, force=True)
+    build([source], built, force=True, progress=False)
     _check_build(built, manifest)
     assert sorted(os.listdir(out)) == ["build", "tracks.duckdb"]
     assert os.listdir(temp) == []

@@ -58,7 +58,7 @@ def files_of(folder: Path) -> dict[str, bytes]:
 )
 def test_open_build_refuses_files_and_extensions(raw, tmp_path, monkeypatch, statement) -> None:
     built = tmp_path / "b"
-    build([raw], built)
+    build([raw], built, progress=False)
     before = files_of(built)
     home = tmp_path / "home"  # where `install` would put an extension
     home.mkdir()
@@ -100,7 +100,7 @@ def test_build_into_an_out_that_appeared_meanwhile_is_refused(raw, tmp_path, mon
 
     monkeypatch.setattr(build_module, "write_manifest", other_build_finishes_first)
     with pytest.raises(NgsimError, match="created by another process while this build ran"):
-        build([raw], out)
+        build([raw], out, progress=False)
     assert files_of(out) == files_of(other)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b", "other"]  # no staging left
 
@@ -108,7 +108,7 @@ def test_build_into_an_out_that_appeared_meanwhile_is_refused(raw, tmp_path, mon
 def test_build_into_an_existing_empty_folder_still_works(raw, tmp_path) -> None:
     out = tmp_path / "b"
     out.mkdir()
-    build([raw], out)
+    build([raw], out, progress=False)
     assert (out / "manifest.json").is_file()
 
 
@@ -117,7 +117,7 @@ def test_build_into_an_existing_empty_folder_still_works(raw, tmp_path) -> None:
 
 def test_force_through_a_link_replaces_the_linked_build(raw, tmp_path) -> None:
     real = tmp_path / "builds" / "v1"
-    build([raw], real)
+    build([raw], real, progress=False)
     link = tmp_path / "current"
     link.symlink_to(real)
     result = CliRunner().invoke(
@@ -203,7 +203,7 @@ def test_leftovers_of_dead_processes_are_removed_and_live_ones_kept(
             (scratch / f"ngsim-ingest-{pid}-abc123" / f"{STEM}.txt").write_bytes(b"x")
         (out / "notes.txt").write_text("not ours")
         ingest([raw], db)
-        build([raw], built)
+        build([raw], built, progress=False)
         alive_pid = alive.pid
         assert sorted(os.listdir(out)) == sorted(
             [
