@@ -8,7 +8,8 @@ Two ways, both resumable and verified, both recorded in ``download.json`` beside
 * zips: the per-site zip attachments of the dataset, resumed with HTTP ranges.
 
 Only the standard library speaks HTTP. Locations are checked against the known names
-before they go into the API's query, so no user text reaches it.
+before they go into the API's query, so no user text reaches it. (A little over 300 lines:
+both ways share the requests, retries, resume and record, and read best together.)
 """
 
 from __future__ import annotations
