@@ -136,8 +136,9 @@ def native_batches(split: object, batch_size: int, seed: int) -> Iterable:
 
 def make_build(workdir: Path, minutes: float) -> tuple[Path, Path]:
     """A CS-LSTM build of two synthetic recordings and its `.mat` export (cached)."""
-    from ngsim_pipeline.build import build
     from ngsim_pipeline.cslstm_export import export_cslstm_mat
+
+    from ngsim_pipeline.build import build
     from ngsim_pipeline.params import CSLSTM_PRESET
     from ngsim_pipeline.synth import synthesize
 

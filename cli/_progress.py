@@ -1,59 +1,73 @@
-"""The rich progress display of the CLI, fed by the library's progress callbacks."""
+"""Rich progress bars on stderr for the library's ProgressCallback (stdout stays for results)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from rich.console import Console
 from rich.progress import (
     BarColumn,
-    MofNCompleteColumn,
     Progress,
+    ProgressColumn,
+    Task,
     TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
 from rich.table import Column
+from rich.text import Text
 
-from ngsim_pipeline.progress import ProgressCallback
+from cli._console import err_console
+from ngsim_pipeline.progress import LABEL_WIDTH, ProgressCallback, short_label
 
-LABEL_WIDTH = 32  # a progress label longer than this is cut, so the bars keep their place
-_console = Console(stderr=True)  # stdout stays for results
+
+class _Count(ProgressColumn):
+    """`done/total` with thousands separators; a step out of 100 shows as a percentage."""
+
+    def render(self, task: Task) -> Text:
+        """The count of one bar."""
+        if task.total is None:
+            return Text(f"{task.completed:,.0f}", style="progress.download")
+        if task.total == 100:
+            return Text(f"{task.percentage:>3.0f}%", style="progress.percentage")
+        return Text(f"{task.completed:,.0f}/{task.total:,.0f}", style="progress.download")
+
+
+def step_progress_display(enabled: bool = True) -> Progress:
+    """A rich Progress with counts, elapsed time, time left and a detail; silent when disabled."""
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(bar_width=20),
+        _Count(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        # the detail last and cut at its end: the bar (of fixed width) keeps its place
+        TextColumn(
+            "{task.fields[detail]}",
+            table_column=Column(max_width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
+        ),
+        console=err_console,
+        disable=not enabled,
+        transient=False,
+    )
 
 
 @contextmanager
 def rich_progress(enabled: bool = True) -> Iterator[ProgressCallback | None]:
-    """A callback drawing one bar per distinct `step` on stderr; None when disabled."""
+    """A ProgressCallback drawing one rich bar per distinct step on stderr; None when disabled.
+
+    Steps reported out of a total of 100 (DuckDB's query progress) show as a percentage.
+    """
     if not enabled:
         yield None
         return
-    display = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        # a detail of fixed width, cut at its end, so the bar keeps its width and place
-        TextColumn(
-            "{task.fields[detail]}",
-            table_column=Column(width=LABEL_WIDTH + 8, no_wrap=True, overflow="ellipsis"),
-        ),
-        console=_console,
-        transient=False,
-    )
-    bars: dict[str, TaskID] = {}
+    with step_progress_display(True) as bar:
+        tasks: dict[str, TaskID] = {}
 
-    def update(step: str, done: float, total: float | None, detail: str = "") -> None:
-        if not bars:  # started at the first report: nothing shows before work begins
-            display.start()
-        if step not in bars:
-            bars[step] = display.add_task(step, total=total, detail=detail)
-        display.update(bars[step], completed=done, total=total, detail=detail)
+        def on_progress(step: str, done: float, total: float | None, detail: str = "") -> None:
+            if step not in tasks:
+                tasks[step] = bar.add_task(short_label(step), total=total, detail=detail)
+            bar.update(tasks[step], completed=done, total=total, detail=detail)
 
-    try:
-        yield update
-    finally:
-        if bars:
-            display.stop()
+        yield on_progress

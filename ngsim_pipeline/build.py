@@ -16,7 +16,13 @@ import duckdb
 import polars as pl
 
 from ngsim_pipeline import __version__
-from ngsim_pipeline.atomic import discard, partial_dir, publish_dir, remove_dead_leftovers
+from ngsim_pipeline.atomic import (
+    discard,
+    fsync_tree,
+    partial_dir,
+    publish_dir,
+    remove_dead_leftovers,
+)
 from ngsim_pipeline.build_input import is_duckdb_file, load, load_input
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.guards import check_paths
@@ -164,7 +170,7 @@ def build(
             finally:
                 con.close()
         with clock.phase("publish"):
-            _fsync_tree(staged)
+            fsync_tree(staged)
             publish_dir(staged, target, replace=force)
     except BaseException:
         discard(staged)
@@ -235,14 +241,3 @@ def _run_and_write(
 
 def _rows_text(rows: int | None) -> str:
     return "a view" if rows is None else f"{rows:,} rows"
-
-
-def _fsync_tree(folder: Path) -> None:
-    """Flush every file so that the rename publishes complete data after a crash."""
-    for path in sorted(folder.rglob("*")):
-        if path.is_file():
-            fd = os.open(path, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)

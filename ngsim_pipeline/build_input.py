@@ -148,8 +148,7 @@ def load(
         paths,
         location=location,
         segment=segment,
-        # until ingest takes a callback: it draws its own display when progress is wanted
-        progress=on_progress is not None,
+        on_progress=on_progress,
         twin=twin,
         params=params,
     )

@@ -9,7 +9,8 @@ import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ngsim_pipeline.shards import SHARDS_DIR, ShardFile, ShardLayout, file_sha256
+from ngsim_pipeline.atomic import file_sha256
+from ngsim_pipeline.shards import SHARDS_DIR, ShardFile, ShardLayout
 
 # Shard files encoded at once, beside the next rows' SQL and layout (each holds a file's
 # rows: about 360 MB for MTP's 33 nodes, 85 MB for STP)

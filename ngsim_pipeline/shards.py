@@ -102,15 +102,6 @@ def shard_schema(params: BuildParams) -> pa.Schema:
     return get_task(params.task).shard_schema(params)
 
 
-def file_sha256(path: Path) -> str:
-    """sha256 of a file's bytes, read in 1 MiB blocks."""
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def write_shards(
     con: duckdb.DuckDBPyConnection,
     out_dir: Path,

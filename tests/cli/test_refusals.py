@@ -81,7 +81,7 @@ def test_db_through_a_link_to_the_input_is_refused(tmp_path) -> None:
     link = tmp_path / "link.duckdb"
     link.symlink_to(data)
     with pytest.raises(NgsimError, match=r"--db .*link.duckdb is the input"):
-        ingest([data], link, progress=False)
+        ingest([data], link)
     assert data.read_bytes() == before
 
 
@@ -202,7 +202,7 @@ def test_leftovers_of_dead_processes_are_removed_and_live_ones_kept(
             (scratch / f"ngsim-ingest-{pid}-abc123").mkdir()
             (scratch / f"ngsim-ingest-{pid}-abc123" / f"{STEM}.txt").write_bytes(b"x")
         (out / "notes.txt").write_text("not ours")
-        ingest([raw], db, progress=False)
+        ingest([raw], db)
         build([raw], built, progress=False)
         alive_pid = alive.pid
         assert sorted(os.listdir(out)) == sorted(
@@ -246,7 +246,7 @@ def test_line_numbers_count_line_breaks_in_quoted_fields(tmp_path, field, value,
     path.write_text(COMBINED_HEADER + "\n" + "\n".join(lines) + "\n")
     pattern = rf"combined.csv, line 20001, column Vehicle_ID: {problem}"
     with pytest.raises(NgsimError, match=pattern):
-        ingest([path], tmp_path / "x.duckdb", progress=False)
+        ingest([path], tmp_path / "x.duckdb")
 
 
 # ---------- 11. an unreadable path named on the command line

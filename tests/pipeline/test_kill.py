@@ -31,7 +31,7 @@ command, source, out = sys.argv[1:]
 print("ready", flush=True)
 started = time.perf_counter()
 if command == "ingest":
-    ingest([source], out, progress=False)
+    ingest([source], out)
 else:
     build([source], out, force=True, progress=False)
 print(time.perf_counter() - started, flush=True)
@@ -114,7 +114,7 @@ def test_kill_9_keeps_old_outputs_and_the_next_run_cleans_up(tmp_path, monkeypat
 
     # The next runs succeed, and remove what the killed ones left (their pids are gone).
     monkeypatch.setattr("tempfile.tempdir", str(temp))
-    ingest([source], db, progress=False)
+    ingest([source], db)
     assert _db_content(db) == old_db
     build([source], built, force=True, progress=False)
     _check_build(built, manifest)

@@ -17,7 +17,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from ngsim_pipeline.atomic import discard, partial_dir, publish_dir
+from ngsim_pipeline.atomic import discard, fsync_tree, partial_dir, publish_dir
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.shards import build_files
@@ -114,6 +114,7 @@ def export_cslstm_mat(
                 handle.write(MAT_HEADER)
             if on_split is not None:
                 on_split(split, traj.shape[0])
+        fsync_tree(staged)
         publish_dir(staged, out_dir)
     except BaseException:
         discard(staged)
