@@ -24,9 +24,12 @@ def main(
     with user_errors():
         from ngsim_pipeline.explain import explain_vehicle
         from ngsim_pipeline.inspect import open_build
+        from ngsim_pipeline.quality import describe_positions
 
         with open_build(build_dir) as built:
             task = built.manifest["task"]
+            if built.params.smoothing != "none":  # a smoothed build says so first
+                console.print(describe_positions(built.params), highlight=False)
         if task == "cslstm":
             from ngsim_pipeline.cslstm_explain import explain_cslstm_vehicle
 

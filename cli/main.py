@@ -6,7 +6,20 @@ from typing import Annotated
 
 import typer
 
-from cli import build, demo, download, evaluate, explain, export, ingest, plot, sql, synth, train
+from cli import (
+    build,
+    demo,
+    download,
+    evaluate,
+    explain,
+    export,
+    ingest,
+    plot,
+    quality,
+    sql,
+    synth,
+    train,
+)
 
 app = typer.Typer(
     name="ngsim",
@@ -38,7 +51,20 @@ def _root(
     """NGSIM trajectories to trajectory-prediction datasets, and the GNN-RNN that uses them."""
 
 
-for module in (demo, synth, download, ingest, build, sql, explain, export, train, evaluate, plot):
+for module in (
+    demo,
+    synth,
+    download,
+    ingest,
+    build,
+    sql,
+    explain,
+    export,
+    train,
+    evaluate,
+    plot,
+    quality,
+):
     app.add_typer(module.app)
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from typing import Any
 import duckdb
 import polars as pl
 
-from ngsim_pipeline import __version__
+from ngsim_pipeline import __version__, quality
 from ngsim_pipeline.atomic import discard, partial_dir, publish_dir, remove_dead_leftovers
 from ngsim_pipeline.errors import NgsimError, first_line
 from ngsim_pipeline.guards import check_paths
@@ -361,6 +361,7 @@ def _run_and_write(
                 package_version=__version__,
                 tracks=tracks,
             )
+            manifest |= quality.manifest_sections(con, params)
             write_manifest(manifest, staged)
         bar.update(task, advance=1, detail=f"{len(shards)} shard(s) written; {INSPECT_DB_NAME}")
         with clock.phase(INSPECT_DB_NAME):

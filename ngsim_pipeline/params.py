@@ -94,6 +94,13 @@ class BuildParams:
     reused_id_max_gap_frames: int = 10  # an id absent longer than this (1 s) starts a new run
     split_reused_ids: bool = False  # each run of a reused id becomes a track of its own
 
+    # ---------- positions and their plausibility report (docs/quality.md)
+    smoothing: str = "none"  # "sema": symmetric EMA of local_x, local_y before every task
+    smoothing_window_s: float = 0.5  # the EMA's T (s)
+    quality_max_accel_mps2: float = 3.0  # hard acceleration: |a| above this
+    quality_max_speed_gap_fps: float = 5.0  # speed disagreement: |v_Vel - v| above this
+    quality_flicker_frames: int = 10  # lane flicker: back in the lane within this
+
     @property
     def history_points(self) -> int:
         """Number of down-sampled history points (16 for the paper)."""
@@ -196,9 +203,17 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "cslstm_val_upto": (0.0, 1.0),
     "cslstm_history_rows": (0, _INT32_MAX),
     "cslstm_last_frame_margin": (0, _INT32_MAX),
+    "smoothing_window_s": (0.1, 60.0),
+    "quality_max_accel_mps2": (0.0, None),
+    "quality_max_speed_gap_fps": (0.0, None),
+    "quality_flicker_frames": (1, _INT32_MAX),
 }
 # Text fields with a fixed set of values.
-CHOICES: dict[str, tuple[str, ...]] = {"task": TASKS, "split": SPLITS}
+CHOICES: dict[str, tuple[str, ...]] = {
+    "task": TASKS,
+    "split": SPLITS,
+    "smoothing": ("none", "sema"),
+}
 
 
 def _number_problem(name: str, value: Any) -> str | None:

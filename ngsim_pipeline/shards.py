@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -13,6 +12,7 @@ import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ngsim_pipeline import quality
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.mtp_arrays import (
     N_TARGET_PLACES,
@@ -80,7 +80,7 @@ def shard_paths(build_dir: Path) -> list[Path]:
 
 def params_fingerprint(params: BuildParams) -> str:
     """sha256 of the build's parameters as canonical JSON: equal parameters, equal value."""
-    text = json.dumps(params.as_dict(), sort_keys=True, separators=(",", ":"))
+    text = quality.fingerprint_text(params)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -98,7 +98,7 @@ def shard_metadata(params: BuildParams) -> dict[str, str]:
         "ngsim.future_step_frames": str(params.future_step_frames),
         "ngsim.future_points": str(params.future_points),
         "ngsim.params_sha256": params_fingerprint(params),
-    }
+    } | quality.shard_metadata(params)
 
 
 def _fixed(value_type: pa.DataType, width: int) -> pa.DataType:

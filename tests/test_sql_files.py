@@ -17,12 +17,14 @@ _CTE = re.compile(r"^([a-z_][a-z0-9_]*) as \($", re.MULTILINE)
 _COMMENT = re.compile(r"--[^\n]*")
 LAYERS = [
     "staging",
+    "smoothing",
     "intermediate",
     "samples_stp",
     "samples_mtp",
     "samples_cslstm",
     "split",
     "marts",
+    "quality",
 ]
 
 
@@ -32,7 +34,7 @@ def test_the_pipeline_has_its_layers_in_order() -> None:
     parallel = ("samples_mtp", "samples_cslstm")  # beside samples_stp, in name order
     order = [layer for layer in dict.fromkeys(layers) if layer not in parallel]
     assert order == [layer for layer in LAYERS if layer in order]
-    assert pipeline_relations("stp")[-1].name == "shard_samples"
+    assert [r for r in pipeline_relations("stp") if r.layer == "marts"][-1].name == "shard_samples"
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -9,7 +9,7 @@
 with
 
 stg_tracks as not materialized (
-    select * from stg_tracks
+    select * from int_tracks_positioned
 ),
 
 stg_segments as not materialized (

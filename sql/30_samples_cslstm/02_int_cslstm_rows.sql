@@ -7,8 +7,8 @@
 -- parameters: $cslstm_lane_cap_locations, $cslstm_lane_cap, $cslstm_history_rows
 with
 
-stg_tracks as (
-    select * from stg_tracks
+stg_tracks as not materialized (
+    select * from int_tracks_positioned
 ),
 
 int_cslstm_segments as (

@@ -1,0 +1,150 @@
+-- int_quality_checks: the five plausibility checks of one recording's positions, each
+-- as a count and what it is taken over.
+-- one row per (segment, positions); positions 'raw' or, in a smoothed build, 'smoothed'.
+-- Over interior rows (int_quality_rows):
+--   hard_acceleration   |accel_fps2| x 0.3048 > $quality_max_accel_mps2
+--   backward_motion     speed_fps < 0
+--   speed_disagreement  |v_vel - speed_fps| > $quality_max_speed_gap_fps
+-- Over all rows: overlap, a row whose front is inside the vehicle ahead in its lane at its
+-- frame: with the smallest local_y above its own in the same segment, frame and lane
+-- (several rows there: the smallest vehicle_id's), local_y_ahead - v_length_ahead < local_y.
+-- Over lane changes (a row whose lane differs from its run's previous row): lane_flicker,
+-- a change after which the run is back in the lane it left within
+-- $quality_flicker_frames frames (a row of the run at frame f + 1 .. f + that, in it).
+-- task: stp, mtp, cslstm
+-- parameters: $quality_max_accel_mps2, $quality_max_speed_gap_fps, $quality_flicker_frames
+with
+
+int_quality_rows as not materialized (
+    select * from int_quality_rows
+),
+
+row_checks as (
+    select
+        int_quality_rows.segment,
+        int_quality_rows.positions,
+        count(*) as rows,
+        count(*) filter (where int_quality_rows.is_interior) as interior_rows,
+        count(*) filter (
+            where abs(int_quality_rows.accel_fps2) * 0.3048 > $quality_max_accel_mps2
+        ) as hard_acceleration,
+        count(*) filter (where int_quality_rows.speed_fps < 0) as backward_motion,
+        count(*) filter (
+            where abs(int_quality_rows.v_vel - int_quality_rows.speed_fps)
+            > $quality_max_speed_gap_fps
+        ) as speed_disagreement
+    from int_quality_rows
+    group by all
+),
+
+lane_positions as (
+    -- the rows at one place of a lane; rows tied there share the row ahead
+    select
+        int_quality_rows.positions,
+        int_quality_rows.segment,
+        int_quality_rows.frame_id,
+        int_quality_rows.lane_id,
+        int_quality_rows.local_y,
+        count(*) as rows_here,
+        arg_min(int_quality_rows.v_length, int_quality_rows.vehicle_id) as v_length
+    from int_quality_rows
+    group by all
+),
+
+lane_positions_ahead as (
+    select
+        lane_positions.*,
+        lead(lane_positions.local_y) over by_place as local_y_ahead,
+        lead(lane_positions.v_length) over by_place as v_length_ahead
+    from lane_positions
+    window by_place as (
+        partition by
+            lane_positions.positions,
+            lane_positions.segment,
+            lane_positions.frame_id,
+            lane_positions.lane_id
+        order by lane_positions.local_y
+    )
+),
+
+row_overlaps as (
+    select
+        lane_positions_ahead.segment,
+        lane_positions_ahead.positions,
+        sum(lane_positions_ahead.rows_here) filter (
+            where lane_positions_ahead.local_y_ahead - lane_positions_ahead.v_length_ahead
+            < lane_positions_ahead.local_y
+        ) as overlap
+    from lane_positions_ahead
+    group by all
+),
+
+lane_changes as (
+    select
+        int_quality_rows.positions,
+        int_quality_rows.segment,
+        int_quality_rows.vehicle_id,
+        int_quality_rows.run_key,
+        int_quality_rows.frame_id,
+        int_quality_rows.lane_id,
+        int_quality_rows.previous_lane_id
+    from int_quality_rows
+    where int_quality_rows.lane_id <> int_quality_rows.previous_lane_id
+),
+
+flickers as (
+    -- back in the lane it left: a later change of the same run into that lane
+    select
+        lane_changes.positions,
+        lane_changes.segment,
+        lane_changes.vehicle_id,
+        lane_changes.frame_id
+    from lane_changes
+    semi join lane_changes as returns
+        on lane_changes.positions = returns.positions
+        and lane_changes.segment = returns.segment
+        and lane_changes.vehicle_id = returns.vehicle_id
+        and lane_changes.run_key = returns.run_key
+        and returns.lane_id = lane_changes.previous_lane_id
+        and returns.frame_id > lane_changes.frame_id
+        and returns.frame_id <= lane_changes.frame_id + $quality_flicker_frames
+),
+
+lane_checks as (
+    select
+        lane_changes.segment,
+        lane_changes.positions,
+        count(*) as lane_changes,
+        count(flickers.frame_id) as lane_flicker
+    from lane_changes
+    left join flickers
+        on lane_changes.positions = flickers.positions
+        and lane_changes.segment = flickers.segment
+        and lane_changes.vehicle_id = flickers.vehicle_id
+        and lane_changes.frame_id = flickers.frame_id
+    group by all
+),
+
+checks as (
+    select
+        row_checks.segment,
+        row_checks.positions,
+        row_checks.rows,
+        row_checks.interior_rows,
+        coalesce(lane_checks.lane_changes, 0) as lane_changes,
+        row_checks.hard_acceleration,
+        row_checks.backward_motion,
+        row_checks.speed_disagreement,
+        coalesce(row_overlaps.overlap, 0) as overlap,
+        coalesce(lane_checks.lane_flicker, 0) as lane_flicker
+    from row_checks
+    left join row_overlaps
+        on row_checks.segment = row_overlaps.segment
+        and row_checks.positions = row_overlaps.positions
+    left join lane_checks
+        on row_checks.segment = lane_checks.segment
+        and row_checks.positions = lane_checks.positions
+)
+
+select * from checks
+order by checks.segment, checks.positions

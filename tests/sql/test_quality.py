@@ -1,0 +1,237 @@
+"""The plausibility checks and the smoothing of sql/15_smoothing and sql/60_quality.
+
+Counts are compared, as equal integers, with a numpy walk over the definitions
+(tests/support/reference/quality_reference.py) on synthetic recordings with planted
+faults; the smoothing with the formula, to 1e-9 ft.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import polars as pl
+import pytest
+
+from ngsim_pipeline.columns import TRACKS_TYPES
+from ngsim_pipeline.params import CSLSTM_PRESET, PAPER_PRESET
+from ngsim_pipeline.quality import CHECKS, check_rows, sections_from_rows
+from tests.pipeline_harness import run_sql_pipeline
+from tests.support.reference import quality_reference as ref
+
+SEGMENT = "us-101/0750am-0805am"
+OTHER = "us-101/0805am-0820am"
+
+
+def tracks_frame(rows: dict[str, np.ndarray]) -> pl.DataFrame:
+    """A `tracks` table from the columns given; the others are zeros."""
+    n = len(rows["vehicle_id"])
+    data = {}
+    for name, kind in TRACKS_TYPES.items():
+        if name in rows:
+            data[name] = list(rows[name])
+        elif name == "location":
+            data[name] = ["us-101"] * n
+        else:
+            data[name] = [0] * n if kind != "DOUBLE" else [0.0] * n
+    data["total_frames"] = [1] * n
+    return pl.DataFrame(data)
+
+
+def _vehicle(segment, vid, frames, y0, speed, lane, rng, noise=0.02, length=15.0):
+    frames = np.asarray(frames)
+    t = (frames - frames[0]) * 0.1
+    y = y0 + speed * t + rng.normal(0, noise, len(frames))
+    return {
+        "segment": np.array([segment] * len(frames), dtype=object),
+        "vehicle_id": np.full(len(frames), vid),
+        "frame_id": frames,
+        "local_x": 12.0 * lane - 6.0 + rng.normal(0, 0.3, len(frames)),
+        "local_y": np.round(y, 3),
+        "lane_id": np.full(len(frames), lane),
+        "v_vel": np.round(speed + rng.normal(0, 1.0, len(frames)), 2),
+        "v_length": np.full(len(frames), length),
+    }
+
+
+def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def planted_recordings(seed: int = 3) -> dict[str, np.ndarray]:
+    """Two recordings of noisy traffic, with one of each fault planted in the first."""
+    rng = np.random.default_rng(seed)
+    parts = []
+    for segment in (SEGMENT, OTHER):
+        for vid in range(1, 13):
+            first = int(rng.integers(0, 40))
+            lane = 1 + vid % 3
+            frames = np.arange(first, first + int(rng.integers(60, 140)))
+            parts.append(_vehicle(segment, vid, frames, 30.0 * vid, 40 + vid, lane, rng))
+    # a backward step: vehicle 101 (6 ft per two frames) is put 10 ft back from frame 40
+    back = _vehicle(SEGMENT, 101, np.arange(0, 80), 5.0, 30.0, 5, rng)
+    back["local_y"][40:] -= 10.0
+    # an overlap: 103's front (y = 612) is inside 102 (front 620, 15 ft long) in lane 6
+    for vid, y0 in ((102, 620.0), (103, 612.0)):
+        parts.append(_vehicle(SEGMENT, vid, np.arange(200, 230), y0, 20.0, 6, rng, 0.0))
+    # a one-second lane flicker: 104 leaves lane 5 at frame 30 and is back at frame 40
+    flick = _vehicle(SEGMENT, 104, np.arange(0, 90), 900.0, 45.0, 5, rng)
+    flick["lane_id"][30:40] = 6
+    # a lasting lane change (no flicker): 105 moves from 5 to 4 at frame 50
+    change = _vehicle(SEGMENT, 105, np.arange(0, 90), 1500.0, 45.0, 5, rng)
+    change["lane_id"][50:] = 4
+    # a speed spike: 106 reports 90 ft/s for one frame while it drives 50
+    spike = _vehicle(SEGMENT, 106, np.arange(0, 60), 1800.0, 50.0, 5, rng, 0.0)
+    spike["v_vel"][:] = 50.0
+    spike["v_vel"][30] = 90.0
+    # a reused id with a frame gap: 107 in two runs, and ties in local_y at one frame
+    reused = _concat(
+        [
+            _vehicle(SEGMENT, 107, np.arange(0, 25), 100.0, 30.0, 1, rng),
+            _vehicle(SEGMENT, 107, np.arange(300, 340), 50.0, 30.0, 2, rng),
+        ]
+    )
+    tie = _vehicle(SEGMENT, 108, np.arange(0, 3), 0.0, 0.0, 6, rng, 0.0)
+    parts += [back, flick, change, spike, reused, tie]
+    return _concat(parts)
+
+
+def _sql_counts(con, positions: str = "raw") -> dict[str, dict[str, tuple[int, int]]]:
+    section = sections_from_rows(check_rows(con))[
+        "quality" if positions == "raw" else "quality_smoothed"
+    ]
+    return {
+        seg: {name: (c["count"], c["of"]) for name, c in checks.items()}
+        for seg, checks in section.items()
+    }
+
+
+@pytest.fixture(scope="module")
+def planted():
+    rows = planted_recordings()
+    return rows, run_sql_pipeline(tracks_frame(rows))
+
+
+def test_counts_equal_the_reference_on_planted_faults(planted) -> None:
+    rows, con = planted
+    expected = ref.checks(rows)
+    assert _sql_counts(con) == expected
+    # every planted fault is there to be found
+    first = expected[SEGMENT]
+    assert all(first[name][0] >= 1 for name in CHECKS), first
+    assert first["lane_flicker"][0] == 1 and first["lane_flicker"][1] == 3  # 104 twice, 105
+    assert first["overlap"][0] >= 30  # 103 behind 102 at each of their 30 frames
+
+
+def test_each_fault_is_counted_where_it_was_planted(planted) -> None:
+    rows, con = planted
+    found = con.sql(
+        "select vehicle_id, frame_id, speed_fps, accel_fps2, v_vel from int_quality_rows"
+        " where segment = $s and positions = 'raw' and vehicle_id in (101, 106)"
+        " and (speed_fps < 0 or abs(v_vel - speed_fps) > 5) order by all",
+        params={"s": SEGMENT},
+    ).fetchall()
+    found_at = [(v, f) for v, f, *_ in found]
+    assert (101, 39) in found_at and (101, 40) in found_at  # around the step back
+    assert (106, 30) in found_at  # the speed spike
+
+
+def test_thresholds_are_bound_by_name() -> None:
+    rows = planted_recordings()
+    params = PAPER_PRESET.replace(
+        quality_flicker_frames=9, quality_max_accel_mps2=6.0, quality_max_speed_gap_fps=2.0
+    )
+    con = run_sql_pipeline(tracks_frame(rows), params)
+    expected = ref.checks(rows, max_accel_mps2=6.0, max_speed_gap_fps=2.0, flicker_frames=9)
+    assert _sql_counts(con) == expected
+    assert expected[SEGMENT]["lane_flicker"][0] == 0  # back after 10 frames: not within 9
+    assert expected != ref.checks(rows)
+
+
+def _smoothing_rows() -> dict[str, np.ndarray]:
+    """Runs of 1, 2, 5, 31 and 200 rows, a run broken by a frame gap, a reused id."""
+    rng = np.random.default_rng(11)
+    parts = [
+        _vehicle(SEGMENT, vid, np.arange(10, 10 + n), 100.0 * vid, 40.0, 2, rng, 0.5)
+        for vid, n in ((1, 1), (2, 2), (3, 5), (4, 31), (5, 200))
+    ]
+    gap = np.concatenate([np.arange(0, 20), np.arange(22, 70)])
+    parts.append(_vehicle(SEGMENT, 6, gap, 50.0, 30.0, 3, rng, 0.5))
+    parts.append(_vehicle(SEGMENT, 7, np.arange(500, 520), 0.0, 25.0, 4, rng, 0.5))
+    parts.append(_vehicle(OTHER, 7, np.arange(0, 45), 10.0, 25.0, 4, rng, 0.5))
+    return _concat(parts)
+
+
+@pytest.mark.parametrize("window_s", [0.5, 0.1, 1.2])
+def test_smoothing_follows_the_formula(window_s: float) -> None:
+    rows = _smoothing_rows()
+    params = PAPER_PRESET.replace(smoothing="sema", smoothing_window_s=window_s)
+    con = run_sql_pipeline(tracks_frame(rows), params)
+    got = con.sql(
+        "select segment, vehicle_id, frame_id, local_x, local_y, local_x_raw, local_y_raw"
+        " from int_tracks_smoothed"
+    ).pl()
+    expected = ref.smooth_tracks(rows, window_s)
+    key = pl.DataFrame(
+        {
+            "segment": list(rows["segment"]),
+            "vehicle_id": rows["vehicle_id"],
+            "frame_id": rows["frame_id"],
+            "want_x": expected["local_x"],
+            "want_y": expected["local_y"],
+            "raw_y": rows["local_y"],
+        }
+    )
+    joined = key.join(got, on=["segment", "vehicle_id", "frame_id"], how="left")
+    assert got.height == len(rows["vehicle_id"])
+    assert np.max(np.abs((joined["local_x"] - joined["want_x"]).to_numpy())) < 1e-9
+    assert np.max(np.abs((joined["local_y"] - joined["want_y"]).to_numpy())) < 1e-9
+    assert joined["local_y_raw"].to_list() == joined["raw_y"].to_list()
+    # a one-row run keeps its position; a long run's noise is smoothed away
+    single = joined.filter(pl.col("vehicle_id") == 1)
+    assert single["local_y"].to_list() == single["raw_y"].to_list()
+    assert np.max(np.abs((joined["local_y"] - joined["raw_y"]).to_numpy())) > 0.1
+
+
+def test_task_relations_read_smoothed_positions_when_on() -> None:
+    rows = _smoothing_rows()
+    smoothed = PAPER_PRESET.replace(smoothing="sema")
+    con = run_sql_pipeline(tracks_frame(rows), smoothed)
+    ((differ,),) = con.sql(
+        "select count(*) from int_tracks_ordered join int_tracks_smoothed"
+        " using (segment, vehicle_id, frame_id)"
+        " where int_tracks_ordered.local_y is distinct from int_tracks_smoothed.local_y"
+        " or int_tracks_ordered.local_x is distinct from int_tracks_smoothed.local_x"
+        " or int_tracks_ordered.lane_id is distinct from ("
+        "   select lane_id from stg_tracks s where s.segment = int_tracks_ordered.segment"
+        "   and s.vehicle_id = int_tracks_ordered.vehicle_id"
+        "   and s.frame_id = int_tracks_ordered.frame_id)"
+    ).fetchall()
+    assert differ == 0
+    # the report is given for both positions; the smoothed one from the smoothed tracks
+    expected = ref.checks(rows | ref.smooth_tracks(rows, 0.5))
+    assert _sql_counts(con, "smoothed") == expected
+    assert _sql_counts(con) == ref.checks(rows)
+
+
+def test_cslstm_rows_read_smoothed_positions_when_on() -> None:
+    rows = _smoothing_rows()
+    params = CSLSTM_PRESET.replace(smoothing="sema", smoothing_window_s=0.3)
+    con = run_sql_pipeline(tracks_frame(rows), params)
+    ((differ, n),) = con.sql(
+        "select count(*) filter (where r.y <> s.local_y::float or r.x <> s.local_x::float),"
+        " count(*) from int_cslstm_rows r join int_cslstm_segments g using (ds_id)"
+        " join int_tracks_smoothed s on s.segment = g.segment"
+        " and s.vehicle_id = r.vehicle_id and s.frame_id = r.frame"
+    ).fetchall()
+    assert n > 0 and differ == 0
+
+
+def test_a_default_build_reads_the_raw_positions() -> None:
+    rows = _smoothing_rows()
+    con = run_sql_pipeline(tracks_frame(rows))
+    assert con.sql("select count(*) from int_tracks_smoothed").fetchall() == [(0,)]
+    ((differ,),) = con.sql(
+        "select count(*) from (select * from int_tracks_positioned except all"
+        " select * from stg_tracks)"
+    ).fetchall()
+    assert differ == 0
+    assert "quality_smoothed" not in sections_from_rows(check_rows(con))
