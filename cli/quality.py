@@ -7,11 +7,20 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
 from rich.table import Table
 
-from cli._console import console, user_errors
+from cli._console import console, err_console, user_errors
 
 app = typer.Typer()
+_UNCUT_WIDTH = 200
+OF_TEXT = {
+    "hard_acceleration": "interior rows",
+    "backward_motion": "interior rows",
+    "speed_disagreement": "interior rows",
+    "overlap": "rows",
+    "lane_flicker": "lane changes",
+}
 
 
 @app.command("quality")
@@ -46,16 +55,24 @@ def main(
         out = {"smoothing": smoothing, "recordings": [row.as_dict() for row in rows]}
         typer.echo(json.dumps(out, indent=2))
     else:
-        table = Table("recording", "positions", *(name.replace("_", " ") for name in CHECKS))
+        table = Table("recording", "positions", "check", "count", "of", "share")
         for row in rows:
-            cells = []
-            for name in CHECKS:
+            for i, name in enumerate(CHECKS):
                 count, of = row.counts[name]
                 share = row.share(name)
-                cells.append(f"{count:,} / {of:,}" + ("" if share is None else f" ({share:.2%})"))
-            table.add_row(row.segment, row.positions, *cells)
-        console.print(table)
+                table.add_row(
+                    row.segment if i == 0 else "",
+                    row.positions if i == 0 else "",
+                    name.replace("_", " "),
+                    f"{count:,}",
+                    f"{of:,} {OF_TEXT[name]}",
+                    "-" if share is None else f"{share:.2%}",
+                    end_section=i == len(CHECKS) - 1,
+                )
+        # a terminal gets a table that fits it; a pipe or file gets every cell whole
+        out = console if console.is_terminal else Console(width=_UNCUT_WIDTH, highlight=False)
+        out.print(table)
         if smoothing["method"] != "none":
-            console.print(f"smoothed: {smoothing['method']}, T = {smoothing['window_s']:g} s")
-    if written is not None:
-        console.print(f"wrote {written}", highlight=False, style=None if not json_ else "dim")
+            out.print(f"smoothed: {smoothing['method']}, T = {smoothing['window_s']:g} s")
+    if written is not None:  # beside JSON on stdout, on stderr
+        (err_console if json_ else console).print(f"wrote {written}", highlight=False)
