@@ -66,7 +66,7 @@ def plot_accelerations(build_dir: str | Path, out: str | Path) -> Path:
         ax.set_title(segment, fontsize=11)
         ax.set_ylabel("share of rows per m/s$^2$")
         ax.grid(True, which="major", alpha=0.3)
-        ax.legend(loc="lower center", fontsize=9, framealpha=0.9)
+        ax.legend(loc="upper left", fontsize=9, framealpha=0.9)
     axes[-1, 0].set_xlabel(
         "acceleration from local_y, (y[f+1] - 2 y[f] + y[f-1]) / dt$^2$, in m/s$^2$"
         " (dashed red: quality_max_accel_mps2)"
