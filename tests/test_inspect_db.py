@@ -38,7 +38,11 @@ def test_every_relation_of_the_task_is_queryable(build_dir) -> None:
 
 def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
     as_views = [r for r in pipeline_relations("stp") if r.is_inspected_as_view]
-    assert [r.name for r in as_views] == ["int_tracks_ordered", "int_stp_track_rows"]
+    assert [r.name for r in as_views] == [
+        "int_tracks_ordered",
+        "int_stp_track_rows",
+        "int_quality_rows",
+    ]
     con = duckdb.connect(str(build_dir / INSPECT_DB_NAME), read_only=True)
     try:
         kinds = dict(
@@ -50,11 +54,22 @@ def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
         # recompute the relations as tables in memory from the stored inputs
         memory = duckdb.connect()
         memory.execute("attach $p as built (read_only)", {"p": str(build_dir / INSPECT_DB_NAME)})
-        for table in ("tracks", "stg_segments", "int_slots", "int_candidates_judged"):
+        for table in (
+            "tracks",
+            "stg_segments",
+            "int_tracks_smoothed",
+            "int_slots",
+            "int_candidates_judged",
+        ):
             memory.execute(f"create table {table} as select * from built.{table}")
         params = BuildParams(val_size=0.2)
         for relation in pipeline_relations("stp"):
-            if relation.name in ("stg_tracks", "int_tracks_ordered", "int_stp_track_rows"):
+            if relation.name in (
+                "stg_tracks",
+                "int_tracks_positioned",
+                "int_tracks_ordered",
+                "int_stp_track_rows",
+            ):
                 run_relation(memory, relation, params)
         query = "select * from {} order by segment, vehicle_id, frame_id"
         from_view = memory.execute(query.format("built.int_tracks_ordered")).fetchall()
