@@ -9,6 +9,7 @@ from typing import Any
 
 import duckdb
 
+from ngsim_pipeline import quality
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import (
@@ -273,7 +274,7 @@ def build_manifest(
         "schema_version": SCHEMA_VERSION,
         "task": params.task,
         "package": {"name": "ngsim-pipeline", "version": package_version},
-        "params": params.as_dict()
+        "params": quality.fingerprint_fields(params)
         | {"history_points": params.history_points, "future_points": params.future_points},
         "params_sha256": params_fingerprint(params),
         "inputs": sorted(inputs, key=lambda item: item["name"]),
@@ -300,7 +301,7 @@ def _cslstm_manifest(
         "schema_version": SCHEMA_VERSION,
         "task": params.task,
         "package": {"name": "ngsim-pipeline", "version": package_version},
-        "params": params.as_dict()
+        "params": quality.fingerprint_fields(params)
         | {
             "history_points": params.history_points,
             "future_points": params.future_points,

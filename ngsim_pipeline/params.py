@@ -203,7 +203,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "cslstm_val_upto": (0.0, 1.0),
     "cslstm_history_rows": (0, _INT32_MAX),
     "cslstm_last_frame_margin": (0, _INT32_MAX),
-    "smoothing_window_s": (0.1, 60.0),
+    "smoothing_window_s": (0.01, 60.0),
     "quality_max_accel_mps2": (0.0, None),
     "quality_max_speed_gap_fps": (0.0, None),
     "quality_flicker_frames": (1, _INT32_MAX),

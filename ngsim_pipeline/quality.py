@@ -46,9 +46,13 @@ def is_smoothed(params: BuildParams) -> bool:
 
 
 def fingerprint_fields(params: BuildParams) -> dict[str, Any]:
-    """The parameters a fingerprint covers: all, less the newer fields left at default."""
+    """The parameters a manifest lists and its fingerprint covers: all, less the newer
+    fields left at their defaults (so a default build's manifest `params` and every shard's
+    `ngsim.params_sha256` stay as they were; `quality_params` and `smoothing` say them)."""
     fields = params.as_dict()
     for name in _NEWER_FIELDS:
+        if name.startswith("smoothing") and is_smoothed(params):
+            continue  # a smoothed build lists its method and its T
         if getattr(params, name) == getattr(_DEFAULTS, name):
             del fields[name]
     return fields
@@ -105,9 +109,11 @@ def sections_from_rows(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def manifest_sections(con: duckdb.DuckDBPyConnection, params: BuildParams) -> dict[str, Any]:
-    """What a build adds to its manifest: `smoothing`, `quality`, `quality_smoothed`."""
+    """What a build adds to its manifest: `smoothing`, `quality` (with `quality_params`, its
+    thresholds) and `quality_smoothed`."""
     sections = {"quality": {}} | sections_from_rows(check_rows(con))
-    return {"smoothing": smoothing_record(params)} | sections
+    thresholds = {name: getattr(params, name) for name in _NEWER_FIELDS if "quality" in name}
+    return {"smoothing": smoothing_record(params), "quality_params": thresholds} | sections
 
 
 @dataclass(frozen=True)

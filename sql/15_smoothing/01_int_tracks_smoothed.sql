@@ -5,7 +5,9 @@
 -- run's N rows (i = 1..N), with delta = $smoothing_window_s / 0.1 s (rows) and
 -- D = min(round(3 delta), i - 1, N - i), the window shrinking symmetrically at the ends:
 --   s[i] = sum_{k=i-D..i+D} x[k] exp(-|i-k| / delta) / sum_{k=i-D..i+D} exp(-|i-k| / delta)
--- for x = local_x and local_y, in DOUBLE; local_x_raw, local_y_raw as ingested.
+-- for x = local_x and local_y, in DOUBLE, computed as x[i] + sum (x[k] - x[i]) w / sum w
+-- (the same value) so that a standing vehicle stays exactly where it is; local_x_raw,
+-- local_y_raw as ingested.
 -- round() takes halves away from zero. Lane ids are not read, so never changed.
 -- task: stp, mtp, cslstm
 -- parameters: $smoothing, $smoothing_window_s
@@ -19,15 +21,21 @@ stg_segments as not materialized (
     select * from stg_segments
 ),
 
+kernel_size as (
+    select
+        $smoothing_window_s / 0.1 as delta,
+        round(3 * $smoothing_window_s / 0.1)::integer as reach
+),
+
 kernel as (
     -- the weights exp(-|m| / delta) for m = -reach .. reach, listed once
     select
-        $smoothing_window_s / 0.1 as delta,
-        round(3 * $smoothing_window_s / 0.1)::integer as reach,
+        kernel_size.*,
         list_transform(
-            range(-round(3 * $smoothing_window_s / 0.1)::integer, round(3 * $smoothing_window_s / 0.1)::integer + 1),
-            lambda m: exp(-abs(m) / ($smoothing_window_s / 0.1))
+            range(-kernel_size.reach, kernel_size.reach + 1),
+            lambda m: exp(-abs(m) / kernel_size.delta)
         ) as weights
+    from kernel_size
 ),
 
 tracks_built as (
@@ -100,9 +108,17 @@ tracks_smoothed as (
         tracks_windowed.segment,
         tracks_windowed.vehicle_id,
         tracks_windowed.frame_id,
-        list_dot_product(tracks_windowed.xs, tracks_windowed.weights)
+        tracks_windowed.local_x
+        + list_dot_product(
+            list_transform(tracks_windowed.xs, lambda x: x - tracks_windowed.local_x),
+            tracks_windowed.weights
+        )
         / list_sum(tracks_windowed.weights) as local_x,
-        list_dot_product(tracks_windowed.ys, tracks_windowed.weights)
+        tracks_windowed.local_y
+        + list_dot_product(
+            list_transform(tracks_windowed.ys, lambda y: y - tracks_windowed.local_y),
+            tracks_windowed.weights
+        )
         / list_sum(tracks_windowed.weights) as local_y,
         tracks_windowed.local_x as local_x_raw,
         tracks_windowed.local_y as local_y_raw

@@ -50,7 +50,6 @@ rows_derived as (
         rows_with_neighbours.local_y,
         rows_with_neighbours.previous_local_y,
         rows_with_neighbours.next_local_y,
-        rows_with_neighbours.v_length,
         rows_with_neighbours.v_vel,
         coalesce(
             rows_with_neighbours.previous_frame_id = rows_with_neighbours.frame_id - 1
@@ -62,7 +61,7 @@ rows_derived as (
 
 rows_measured as (
     select
-        rows_derived.* exclude (previous_local_y, next_local_y),
+        rows_derived.* exclude (local_y, previous_local_y, next_local_y),
         case
             when rows_derived.is_interior
                 then (rows_derived.next_local_y - rows_derived.previous_local_y) / 0.2

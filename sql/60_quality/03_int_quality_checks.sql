@@ -15,6 +15,10 @@
 -- parameters: $quality_max_accel_mps2, $quality_max_speed_gap_fps, $quality_flicker_frames
 with
 
+int_quality_positions as not materialized (
+    select * from int_quality_positions
+),
+
 int_quality_rows as not materialized (
     select * from int_quality_rows
 ),
@@ -37,45 +41,82 @@ row_checks as (
     group by all
 ),
 
-lane_positions as (
-    -- the rows at one place of a lane; rows tied there share the row ahead
+places_ahead as (
+    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id)
     select
-        int_quality_rows.positions,
-        int_quality_rows.segment,
-        int_quality_rows.frame_id,
-        int_quality_rows.lane_id,
-        int_quality_rows.local_y,
-        count(*) as rows_here,
-        arg_min(int_quality_rows.v_length, int_quality_rows.vehicle_id) as v_length
-    from int_quality_rows
+        int_quality_positions.positions,
+        int_quality_positions.segment,
+        int_quality_positions.frame_id,
+        int_quality_positions.lane_id,
+        int_quality_positions.local_y,
+        lag(int_quality_positions.local_y) over by_place as local_y_behind,
+        lead(int_quality_positions.local_y) over by_place as local_y_next,
+        lead(int_quality_positions.v_length) over by_place as v_length_next
+    from int_quality_positions
+    window by_place as (
+        partition by
+            int_quality_positions.positions,
+            int_quality_positions.segment,
+            int_quality_positions.frame_id,
+            int_quality_positions.lane_id
+        order by int_quality_positions.local_y, int_quality_positions.vehicle_id
+    )
+),
+
+overlap_alone as (
+    -- a row sharing its local_y with no other: the next row is the one ahead
+    select
+        places_ahead.segment,
+        places_ahead.positions,
+        count(*) filter (
+            where places_ahead.local_y_next - places_ahead.v_length_next < places_ahead.local_y
+        ) as overlap
+    from places_ahead
+    where
+        places_ahead.local_y_behind is distinct from places_ahead.local_y
+        and places_ahead.local_y_next is distinct from places_ahead.local_y
     group by all
 ),
 
-lane_positions_ahead as (
+overlap_tied as (
+    -- rows sharing a local_y (rare): all take the row after the last of them
     select
-        lane_positions.*,
-        lead(lane_positions.local_y) over by_place as local_y_ahead,
-        lead(lane_positions.v_length) over by_place as v_length_ahead
-    from lane_positions
-    window by_place as (
-        partition by
-            lane_positions.positions,
-            lane_positions.segment,
-            lane_positions.frame_id,
-            lane_positions.lane_id
-        order by lane_positions.local_y
-    )
+        places_ahead.segment,
+        places_ahead.positions,
+        places_ahead.frame_id,
+        places_ahead.lane_id,
+        places_ahead.local_y,
+        count(*) as rows_here,
+        bool_or(
+            places_ahead.local_y_next > places_ahead.local_y
+            and places_ahead.local_y_next - places_ahead.v_length_next < places_ahead.local_y
+        ) as is_overlap
+    from places_ahead
+    where
+        places_ahead.local_y_behind = places_ahead.local_y
+        or places_ahead.local_y_next = places_ahead.local_y
+    group by all
+),
+
+overlap_tied_counts as (
+    select
+        overlap_tied.segment,
+        overlap_tied.positions,
+        sum(overlap_tied.rows_here) filter (where overlap_tied.is_overlap) as overlap
+    from overlap_tied
+    group by all
 ),
 
 row_overlaps as (
     select
-        lane_positions_ahead.segment,
-        lane_positions_ahead.positions,
-        sum(lane_positions_ahead.rows_here) filter (
-            where lane_positions_ahead.local_y_ahead - lane_positions_ahead.v_length_ahead
-            < lane_positions_ahead.local_y
-        ) as overlap
-    from lane_positions_ahead
+        overlap_counts.segment,
+        overlap_counts.positions,
+        sum(overlap_counts.overlap) as overlap
+    from (
+        select * from overlap_alone
+        union all
+        select * from overlap_tied_counts
+    ) as overlap_counts
     group by all
 ),
 

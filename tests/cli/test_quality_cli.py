@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -109,3 +110,29 @@ def test_a_build_without_a_report_is_told_to_rebuild(builds, tmp_path) -> None:
     result = runner.invoke(app, ["quality", str(old)])
     assert result.exit_code == 1
     assert "no quality report" in result.output and "rebuild" in result.output
+
+
+def test_the_manifest_keeps_its_params_and_gains_the_report(builds) -> None:
+    default = json.loads((builds["default"] / "manifest.json").read_text())
+    sema = json.loads((builds["sema"] / "manifest.json").read_text())
+    # a default build lists the parameters it listed before; the thresholds are beside
+    assert (
+        "smoothing" not in default["params"] and "quality_flicker_frames" not in default["params"]
+    )
+    assert default["quality_params"] == {
+        "quality_max_accel_mps2": 3.0,
+        "quality_max_speed_gap_fps": 5.0,
+        "quality_flicker_frames": 10,
+    }
+    assert sema["params"]["smoothing"] == "sema" and sema["params"]["smoothing_window_s"] == 0.5
+    assert sema["smoothing"] == {"method": "sema", "window_s": 0.5}
+    assert set(sema["quality_smoothed"]) == set(sema["quality"]) == {SEGMENT}
+    for manifest in (default, sema):
+        own = {
+            k: v
+            for k, v in manifest["params"].items()
+            if k not in ("history_points", "future_points")
+        }
+        text = json.dumps(own, sort_keys=True, separators=(",", ":")).encode()
+        assert manifest["params_sha256"] == hashlib.sha256(text).hexdigest()
+    assert default["params_sha256"] != sema["params_sha256"]

@@ -91,7 +91,28 @@ def planted_recordings(seed: int = 3) -> dict[str, np.ndarray]:
     )
     tie = _vehicle(SEGMENT, 108, np.arange(0, 3), 0.0, 0.0, 6, rng, 0.0)
     parts += [back, flick, change, spike, reused, tie]
+    # ties in local_y, lane 7: 109 and 110 side by side inside 111; 114 behind 112 and 113
+    # side by side, inside the one of the smaller id only if it is the longer (it is not)
+    for vid, y0, length in (
+        (109, 300.0, 15.0),
+        (110, 300.0, 15.0),
+        (111, 310.0, 15.0),
+        (112, 400.0, 10.0),
+        (113, 400.0, 20.0),
+        (114, 385.0, 15.0),
+    ):
+        parts.append(_vehicle(SEGMENT, vid, np.arange(500, 506), y0, 0.0, 7, rng, 0.0, length))
     return _concat(parts)
+
+
+def test_tied_rows_take_the_row_after_them() -> None:
+    rows = planted_recordings()
+    keep = rows["vehicle_id"] >= 109
+    rows = {name: values[keep] for name, values in rows.items()}
+    con = run_sql_pipeline(tracks_frame(rows))
+    # 109 and 110 overlap 111 at each of 6 frames; 114 is clear of 112 (the smaller id)
+    assert ref.checks(rows)[SEGMENT]["overlap"] == (12, 36)
+    assert _sql_counts(con)[SEGMENT]["overlap"] == (12, 36)
 
 
 def _sql_counts(con, positions: str = "raw") -> dict[str, dict[str, tuple[int, int]]]:
@@ -118,7 +139,7 @@ def test_counts_equal_the_reference_on_planted_faults(planted) -> None:
     first = expected[SEGMENT]
     assert all(first[name][0] >= 1 for name in CHECKS), first
     assert first["lane_flicker"][0] == 1 and first["lane_flicker"][1] == 3  # 104 twice, 105
-    assert first["overlap"][0] >= 30  # 103 behind 102 at each of their 30 frames
+    assert first["overlap"][0] >= 30 + 12  # 103 behind 102 for 30 frames; 109, 110 for 6
 
 
 def test_each_fault_is_counted_where_it_was_planted(planted) -> None:

@@ -40,7 +40,9 @@ def sema(values: np.ndarray, window_s: float) -> np.ndarray:
         d = min(reach, i - 1, n - i)
         ks = np.arange(i - d, i + d + 1)
         w = np.exp(-np.abs(i - ks) / delta)
-        out[i - 1] = np.sum(values[ks - 1] * w) / np.sum(w)
+        # x[i] + sum (x[k] - x[i]) w / sum w: the formula's value, and a standing vehicle's
+        # position exactly (no rounding makes it move)
+        out[i - 1] = values[i - 1] + np.sum((values[ks - 1] - values[i - 1]) * w) / np.sum(w)
     return out
 
 
