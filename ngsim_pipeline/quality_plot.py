@@ -62,6 +62,8 @@ def plot_accelerations(build_dir: str | Path, out: str | Path) -> Path:
             ax.axvline(sign * limit, color="#d62728", linestyle="--", linewidth=1)
         reach = min(reach, MAX_SHOWN_MPS2)
         ax.set_yscale("log")
+        low, high = ax.get_ylim()
+        ax.set_ylim(low, high * 40)  # room for the legend above the curves
         ax.set_xlim(-reach, reach)
         ax.set_title(segment, fontsize=11)
         ax.set_ylabel("share of rows per m/s$^2$")
