@@ -28,8 +28,8 @@ rows_with_neighbours as (
     from int_quality_positions
     window by_frame as (
         partition by
-            int_quality_positions.positions,
-            int_quality_positions.segment,
+            int_quality_positions.positions_key,
+            int_quality_positions.segment_key,
             int_quality_positions.vehicle_id
         order by int_quality_positions.frame_id
     )
@@ -38,6 +38,8 @@ rows_with_neighbours as (
 rows_derived as (
     select
         rows_with_neighbours.positions,
+        rows_with_neighbours.positions_key,
+        rows_with_neighbours.segment_key,
         rows_with_neighbours.segment,
         rows_with_neighbours.vehicle_id,
         rows_with_neighbours.frame_id,

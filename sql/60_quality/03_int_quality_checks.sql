@@ -27,6 +27,8 @@ row_checks as (
     select
         int_quality_rows.segment,
         int_quality_rows.positions,
+        int_quality_rows.segment_key,
+        int_quality_rows.positions_key,
         count(*) as rows,
         count(*) filter (where int_quality_rows.is_interior) as interior_rows,
         count(*) filter (
@@ -44,8 +46,8 @@ row_checks as (
 places_ahead as (
     -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id)
     select
-        int_quality_positions.positions,
-        int_quality_positions.segment,
+        int_quality_positions.positions_key,
+        int_quality_positions.segment_key,
         int_quality_positions.frame_id,
         int_quality_positions.lane_id,
         int_quality_positions.local_y,
@@ -55,8 +57,8 @@ places_ahead as (
     from int_quality_positions
     window by_place as (
         partition by
-            int_quality_positions.positions,
-            int_quality_positions.segment,
+            int_quality_positions.positions_key,
+            int_quality_positions.segment_key,
             int_quality_positions.frame_id,
             int_quality_positions.lane_id
         order by int_quality_positions.local_y, int_quality_positions.vehicle_id
@@ -66,8 +68,8 @@ places_ahead as (
 overlap_alone as (
     -- a row sharing its local_y with no other: the next row is the one ahead
     select
-        places_ahead.segment,
-        places_ahead.positions,
+        places_ahead.segment_key,
+        places_ahead.positions_key,
         count(*) filter (
             where places_ahead.local_y_next - places_ahead.v_length_next < places_ahead.local_y
         ) as overlap
@@ -81,8 +83,8 @@ overlap_alone as (
 overlap_tied as (
     -- rows sharing a local_y (rare): all take the row after the last of them
     select
-        places_ahead.segment,
-        places_ahead.positions,
+        places_ahead.segment_key,
+        places_ahead.positions_key,
         places_ahead.frame_id,
         places_ahead.lane_id,
         places_ahead.local_y,
@@ -100,8 +102,8 @@ overlap_tied as (
 
 overlap_tied_counts as (
     select
-        overlap_tied.segment,
-        overlap_tied.positions,
+        overlap_tied.segment_key,
+        overlap_tied.positions_key,
         sum(overlap_tied.rows_here) filter (where overlap_tied.is_overlap) as overlap
     from overlap_tied
     group by all
@@ -109,8 +111,8 @@ overlap_tied_counts as (
 
 row_overlaps as (
     select
-        overlap_counts.segment,
-        overlap_counts.positions,
+        overlap_counts.segment_key,
+        overlap_counts.positions_key,
         sum(overlap_counts.overlap) as overlap
     from (
         select * from overlap_alone
@@ -123,6 +125,8 @@ row_overlaps as (
 lane_changes as (
     select
         int_quality_rows.positions,
+        int_quality_rows.positions_key,
+        int_quality_rows.segment_key,
         int_quality_rows.segment,
         int_quality_rows.vehicle_id,
         int_quality_rows.run_key,
@@ -142,8 +146,8 @@ flickers as (
         lane_changes.frame_id
     from lane_changes
     semi join lane_changes as returns
-        on lane_changes.positions = returns.positions
-        and lane_changes.segment = returns.segment
+        on lane_changes.positions_key = returns.positions_key
+        and lane_changes.segment_key = returns.segment_key
         and lane_changes.vehicle_id = returns.vehicle_id
         and lane_changes.run_key = returns.run_key
         and returns.lane_id = lane_changes.previous_lane_id
@@ -180,8 +184,8 @@ checks as (
         coalesce(lane_checks.lane_flicker, 0) as lane_flicker
     from row_checks
     left join row_overlaps
-        on row_checks.segment = row_overlaps.segment
-        and row_checks.positions = row_overlaps.positions
+        on row_checks.segment_key = row_overlaps.segment_key
+        and row_checks.positions_key = row_overlaps.positions_key
     left join lane_checks
         on row_checks.segment = lane_checks.segment
         and row_checks.positions = lane_checks.positions
