@@ -9,6 +9,7 @@ from typing import Any
 
 import duckdb
 
+from ngsim_pipeline import quality
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.shards import SCHEMA_VERSION, ShardFile, params_fingerprint, shard_schema
@@ -40,7 +41,7 @@ def build_manifest(
         "schema_version": SCHEMA_VERSION,
         "task": params.task,
         "package": {"name": "ngsim-pipeline", "version": package_version},
-        "params": params.as_dict()
+        "params": quality.fingerprint_fields(params)
         | {"history_points": params.history_points, "future_points": params.future_points}
         | task.derived_params(params),
         "params_sha256": params_fingerprint(params),
@@ -49,7 +50,10 @@ def build_manifest(
         "columns": {field.name: str(field.type) for field in shard_schema(params)},
     }
     more = {key: _files(files) for key, files in (more_files or {}).items()}
-    return head | task.manifest_sections(con, params) | more
+    # every task's build also reports how plausible its positions are (docs/quality.md)
+    return (
+        head | task.manifest_sections(con, params) | more | quality.manifest_sections(con, params)
+    )
 
 
 def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:

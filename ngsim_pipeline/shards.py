@@ -7,7 +7,6 @@ under `ngsim_pipeline/tasks/`; the Parquet sink they feed is `shard_sink.py`.
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,7 @@ from pathlib import Path
 import duckdb
 import pyarrow as pa
 
+from ngsim_pipeline import quality
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.tasks import get_task
@@ -61,7 +61,7 @@ def build_files(build_dir: Path, manifest: dict, kind: str = "shards") -> list[P
 
 def params_fingerprint(params: BuildParams) -> str:
     """sha256 of the build's parameters as canonical JSON: equal parameters, equal value."""
-    text = json.dumps(params.as_dict(), sort_keys=True, separators=(",", ":"))
+    text = quality.fingerprint_text(params)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -79,7 +79,7 @@ def shard_metadata(params: BuildParams) -> dict[str, str]:
         "ngsim.future_step_frames": str(params.future_step_frames),
         "ngsim.future_points": str(params.future_points),
         "ngsim.params_sha256": params_fingerprint(params),
-    }
+    } | quality.shard_metadata(params)
 
 
 def fixed(value_type: pa.DataType, width: int) -> pa.DataType:

@@ -24,6 +24,7 @@ LAYERS = [
     "samples_cslstm",
     "split",
     "marts",
+    "quality",
     "compat",
 ]
 
