@@ -10,7 +10,7 @@
 -- parameters: none
 with
 
-stg_tracks as not materialized (
+int_tracks_positioned as not materialized (
     select * from int_tracks_positioned
 ),
 
@@ -21,15 +21,15 @@ stg_cslstm_segments as not materialized (
 tracks_single as (
     select
         stg_cslstm_segments.ds_id,
-        stg_tracks.vehicle_id,
-        stg_tracks.frame_id as frame,
-        stg_tracks.local_x::float as local_x,
-        stg_tracks.local_y::float as local_y,
-        stg_tracks.lane_id,
+        int_tracks_positioned.vehicle_id,
+        int_tracks_positioned.frame_id as frame,
+        int_tracks_positioned.local_x::float as local_x,
+        int_tracks_positioned.local_y::float as local_y,
+        int_tracks_positioned.lane_id,
         stg_cslstm_segments.location
-    from stg_tracks
+    from int_tracks_positioned
     inner join stg_cslstm_segments
-        on stg_tracks.segment = stg_cslstm_segments.segment
+        on int_tracks_positioned.segment = stg_cslstm_segments.segment
         and stg_cslstm_segments.is_built
 )
 

@@ -8,7 +8,7 @@
 -- parameters: none
 with
 
-stg_tracks as not materialized (
+int_tracks_positioned as not materialized (
     select * from int_tracks_positioned
 ),
 
@@ -17,21 +17,21 @@ stg_segments as not materialized (
 ),
 
 tracks_built as (
-    -- the columns the selection and the arrays read; the rest stay in stg_tracks
+    -- the columns the selection and the arrays read; the rest stay in int_tracks_positioned
     select
-        stg_tracks.segment,
-        stg_tracks.vehicle_id,
-        stg_tracks.frame_id,
-        stg_tracks.lane_id,
-        stg_tracks.local_x,
-        stg_tracks.local_y,
-        stg_tracks.preceding,
-        stg_tracks.following,
-        stg_tracks.v_length,
-        stg_tracks.v_width
-    from stg_tracks
+        int_tracks_positioned.segment,
+        int_tracks_positioned.vehicle_id,
+        int_tracks_positioned.frame_id,
+        int_tracks_positioned.lane_id,
+        int_tracks_positioned.local_x,
+        int_tracks_positioned.local_y,
+        int_tracks_positioned.preceding,
+        int_tracks_positioned.following,
+        int_tracks_positioned.v_length,
+        int_tracks_positioned.v_width
+    from int_tracks_positioned
     semi join stg_segments
-        on stg_tracks.segment = stg_segments.segment
+        on int_tracks_positioned.segment = stg_segments.segment
         and stg_segments.is_built
 ),
 

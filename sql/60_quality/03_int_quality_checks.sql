@@ -151,7 +151,7 @@ flickers as (
         and lane_changes.vehicle_id = returns.vehicle_id
         and lane_changes.run_key = returns.run_key
         and lane_changes.previous_lane_id = returns.lane_id
-        and returns.frame_id > lane_changes.frame_id
+        and lane_changes.frame_id < returns.frame_id
         and returns.frame_id <= lane_changes.frame_id + $quality_flicker_frames
 ),
 

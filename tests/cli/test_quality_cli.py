@@ -15,7 +15,7 @@ from cli.main import app
 from ngsim_pipeline.shards import shard_paths
 from tests.sql.test_quality import SEGMENT, planted_recordings, tracks_frame
 from tests.support.reference import quality_reference as ref
-from tests.test_build_cli import write_segment_csv
+from tests.support.segment_files import write_segment_csv
 
 runner = CliRunner()
 
