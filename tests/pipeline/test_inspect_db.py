@@ -35,8 +35,10 @@ def test_every_relation_of_the_task_is_queryable(build_dir) -> None:
         names = built.relations()
         for relation in pipeline_relations("stp"):
             assert relation.name in names
-            # the synthetic recording gives every relation rows
-            assert built.sql(f"select count(*) as n from {relation.name}")["n"][0] > 0, relation
+            # the synthetic recording gives every relation rows (the smoothed positions are
+            # empty unless the build smooths)
+            n = built.sql(f"select count(*) as n from {relation.name}")["n"][0]
+            assert n > 0 or relation.name == "int_tracks_smoothed", relation
 
 
 def test_old_names_are_views_with_the_new_relations_rows(build_dir) -> None:

@@ -238,7 +238,8 @@ def test_cslstm_rows_read_smoothed_positions_when_on() -> None:
     params = CSLSTM_PRESET.replace(smoothing="sema", smoothing_window_s=0.3)
     con = run_sql_pipeline(tracks_frame(rows), params)
     ((differ, n),) = con.sql(
-        "select count(*) filter (where r.y <> s.local_y::float or r.x <> s.local_x::float),"
+        "select count(*) filter"
+        " (where r.local_y <> s.local_y::float or r.local_x <> s.local_x::float),"
         " count(*) from int_cslstm_rows r join int_cslstm_segments g using (ds_id)"
         " join int_tracks_smoothed s on s.segment = g.segment"
         " and s.vehicle_id = r.vehicle_id and s.frame_id = r.frame"
