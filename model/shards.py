@@ -1,11 +1,14 @@
 """Where a build's files are and what its manifest says: the one place that knows the layout.
 
 Every loader of every task finds its shards through :func:`shard_files` and its manifest
-through :func:`read_manifest`; nothing else in ``model/`` globs a build folder.
+through :func:`read_manifest`; nothing else in ``model/`` globs a build folder. Both file
+lists are checked against the manifest's sha256 of each file (:func:`verify_files`), so a
+damaged build is refused before anything trains or evaluates on it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -21,22 +24,74 @@ SCHEMA_VERSION = 1
 DEFAULT_TASK = "stp"
 
 
+#: Files already hashed by this process, by (path, size, mtime, inode): a build opened twice
+#: (evaluate, then plot; a CS-LSTM build's three splits) is hashed once.
+_VERIFIED: set[tuple[str, int, int, int]] = set()
+
+
 def shard_files(root: StrPath) -> list[Path]:
-    """The build's shard files in order: ``root/shards/part-*.parquet``."""
+    """The build's shard files in order: ``root/shards/part-*.parquet``, verified."""
     root = Path(root)
     files = sorted((root / "shards").glob("part-*.parquet"))
     if files:
-        return files
+        return verify_files(root, "shards", files)
     if any(root.glob("part-*.parquet")):
         raise ModelError(f"{root}: an old build (shards beside manifest.json); rebuild it")
     raise ModelError(f"{root}: no shards (expected {root / 'shards'}/part-NNNNN.parquet)")
 
 
 def track_files(root: StrPath) -> list[Path]:
-    """A build's tracks files in order, ``root/tracks/part-*.parquet`` (CS-LSTM builds)."""
+    """A CS-LSTM build's tracks files in order, ``root/tracks/part-*.parquet``, verified."""
     files = sorted((Path(root) / "tracks").glob("part-*.parquet"))
     if not files:
         raise ModelError(f"{root}: no tracks (expected {Path(root) / 'tracks'}/part-NNNNN.parquet)")
+    return verify_files(Path(root), "tracks", files)
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes, read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def verify_files(root: Path, kind: str, files: list[Path]) -> list[Path]:
+    """``files`` (the ``kind`` files found in ``root``), checked against the manifest's list.
+
+    Every file must be listed with the sha256 of its bytes, and every listed file present;
+    anything else is a one-line ModelError naming the file. A manifest without a ``kind``
+    list (written by hand, or by a test's factory) is not checked.
+    """
+    listed = read_manifest(root).get(kind)
+    if listed is None:
+        return files
+    damaged = "the build is damaged; rebuild it"
+    try:
+        expected = {(root / entry["name"]).resolve(): str(entry["sha256"]) for entry in listed}
+    except (TypeError, KeyError):
+        raise ModelError(
+            f"{root / 'manifest.json'}: {kind} entries need a name and a sha256"
+        ) from None
+    for path in files:
+        sha = expected.pop(path.resolve(), None)
+        if sha is None:
+            raise ModelError(f"{path}: not listed in the manifest's {kind}: {damaged}")
+        try:
+            st = path.stat()
+            key = (str(path.resolve()), st.st_size, st.st_mtime_ns, st.st_ino)
+            if key in _VERIFIED:
+                continue
+            found = file_sha256(path)
+        except OSError as exc:
+            raise ModelError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        if found != sha:
+            raise ModelError(f"{path}: does not match the manifest's sha256: {damaged}")
+        _VERIFIED.add(key)
+    if expected:
+        missing = min(expected)
+        raise ModelError(f"{missing}: listed in the manifest but missing: {damaged}")
     return files
 
 
