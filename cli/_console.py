@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TypeVar
@@ -10,7 +11,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from model.errors import ModelError
+from model.errors import ModelError, ModelNote
 from ngsim_pipeline.errors import NgsimError
 
 console = Console()
@@ -26,7 +27,9 @@ MODEL_EXTRA = ("torch", "torch_geometric", "matplotlib")
 def user_errors() -> Iterator[None]:
     """Turn a library's user error into a one-line message on stderr and exit code 1."""
     try:
-        yield
+        with warnings.catch_warnings():
+            warnings.showwarning = _notes_as_lines(warnings.showwarning)
+            yield
     except (NgsimError, ModelError) as exc:
         err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
         raise typer.Exit(code=1) from None
@@ -40,6 +43,19 @@ def user_errors() -> Iterator[None]:
         )
         err_console.print(f"[bold red]error:[/] {escape(hint)}", highlight=False, soft_wrap=True)
         raise typer.Exit(code=1) from None
+
+
+def _notes_as_lines(previous: Callable[..., None]) -> Callable[..., None]:
+    """``warnings.showwarning`` printing a :class:`ModelNote` as one ``note:`` line."""
+
+    def show(message: Warning | str, category: type[Warning], *args: object, **kw: object) -> None:
+        if issubclass(category, ModelNote):
+            text = f"[yellow]note:[/] {escape(str(message))}"
+            err_console.print(text, highlight=False, soft_wrap=True)
+        else:
+            previous(message, category, *args, **kw)
+
+    return show
 
 
 def run(fn: Callable[..., T], *args: object, **kwargs: object) -> T:

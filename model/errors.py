@@ -9,3 +9,7 @@ class ModelError(Exception):
     The CLI prints the message (no traceback) and exits with code 1, as it does for
     ``ngsim_pipeline.errors.NgsimError``; ``model`` does not import ``ngsim_pipeline``.
     """
+
+
+class ModelNote(UserWarning):
+    """Something a user should know that does not stop the command (the CLI prints ``note:``)."""

@@ -12,6 +12,7 @@ from typing import Any
 
 import torch
 
+from model.checkpoints import load_checkpoint
 from model.device import resolve_device
 from model.errors import ModelError
 from model.metrics import HORIZONS_S, horizon_steps
@@ -35,8 +36,8 @@ def load_run(run: StrPath, device: torch.device | None = None) -> tuple[torch.nn
     # the training split's statistics, as the run saved them, apply at evaluation too
     stats = Standardisation.load(run / STATS_FILE) if recipe.wraps else None
     net = wrap(recipe, task, net, stats)
+    state = load_checkpoint(run / "best.pt", device or "cpu", expect=config)
     try:
-        state = torch.load(run / "best.pt", map_location=device or "cpu", weights_only=True)
         net.load_state_dict(state["model"])
     except (RuntimeError, KeyError, OSError, EOFError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

@@ -4,18 +4,21 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from model.checkpoints import load_checkpoint, save_checkpoint
 from model.errors import ModelError
 from model.metrics import HORIZONS_S
-from model.recipe import LEGACY_RECIPE, STATS_FILE
+from model.recipe import DEFAULT_RECIPE, LEGACY_RECIPE, STATS_FILE, get_recipe
+from model.registry import get_task
 from model.shards import read_json_object
 
 #: What a run folder holds; one stopped before its first last.pt is started afresh.
@@ -32,6 +35,23 @@ METRIC_FIELDS = (
 )
 #: What a config key meant in run folders written before the key existed.
 LEGACY_DEFAULTS: dict[str, Any] = {"task": "stp", "recipe": LEGACY_RECIPE}
+#: The type of each ``config.json`` key that is read back (``int`` means a whole number).
+CONFIG_TYPES: dict[str, type] = {
+    "task": str,
+    "model": str,
+    "recipe": str,
+    "data": str,
+    "data_absolute": str,
+    "data_manifest_sha256": str,
+    "device": str,
+    "future_points": int,
+    "epochs": int,
+    "batch_size": int,
+    "seed": int,
+    "lr": float,
+    "grad_clip": float,
+    "recipe_fields": dict,
+}
 
 
 def read_config(run: Path) -> dict[str, Any]:
@@ -43,7 +63,57 @@ def read_config(run: Path) -> dict[str, Any]:
     for key in ("model", "future_points"):
         if key not in config:
             raise ModelError(f"{path}: no {key!r} key (not written by `ngsim train`?)")
-    return {**LEGACY_DEFAULTS, **config}
+    config = {**LEGACY_DEFAULTS, **config}
+    check_config(path, config)
+    return config
+
+
+def _type_ok(value: Any, kind: type) -> bool:
+    """Whether a JSON value is of ``kind`` (a bool is no number; a float must be finite)."""
+    if kind is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind is float:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        return number and math.isfinite(value)
+    return isinstance(value, kind)
+
+
+def check_config(path: Path, config: dict[str, Any]) -> None:
+    """A one-line ModelError naming the key of ``config`` (read from ``path``) of a wrong type."""
+    for key, kind in CONFIG_TYPES.items():
+        if key in config and not _type_ok(config[key], kind):
+            what = {int: "a whole number", float: "a finite number", dict: "an object"}
+            raise ModelError(
+                f"{path}: {key} must be {what.get(kind, 'a string')}, got {config[key]!r}"
+            )
+    if config["future_points"] < 1:
+        raise ModelError(f"{path}: future_points must be at least 1, got {config['future_points']}")
+    try:
+        task = get_task(config["task"])
+        get_recipe(config["recipe"])
+    except ModelError as exc:
+        raise ModelError(f"{path}: {exc}") from None
+    if config["model"] not in task.models:
+        raise ModelError(
+            f"{path}: model {config['model']!r} is not one of {', '.join(task.models)}"
+        )
+    for key, default in task.options.items():
+        if key in config and type(config[key]) is not type(default):
+            raise ModelError(f"{path}: {key} must be {type(default).__name__}, got {config[key]!r}")
+    fields = config.get("recipe_fields")
+    if fields is not None:
+        reference = asdict(get_recipe(DEFAULT_RECIPE))
+        bad = sorted(set(fields) ^ set(reference))
+        bad += [
+            k for k in reference if k in fields and not _type_ok(fields[k], _kind(reference[k]))
+        ]
+        if bad:
+            raise ModelError(f"{path}: recipe_fields.{bad[0]} is missing, unknown or mistyped")
+
+
+def _kind(value: Any) -> type:
+    """The :data:`CONFIG_TYPES`-style type of a default value."""
+    return float if isinstance(value, float) else type(value)
 
 
 def data_for_config(data_dir: Path, run: Path) -> dict[str, str]:
@@ -72,11 +142,9 @@ def epoch_generator(seed: int, epoch: int) -> torch.Generator:
     return torch.Generator().manual_seed(seed * 1_000_003 + epoch)
 
 
-def save_atomic(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temporary file, then rename: a kill never leaves half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+def save_atomic(obj: dict[str, Any], path: Path) -> None:
+    """Save a checkpoint with its digest to a temporary file, then rename (a kill-safe write)."""
+    save_checkpoint(obj, path)
 
 
 def write_text_atomic(text: str, path: Path) -> None:
@@ -184,7 +252,11 @@ def resume_or_start(
     """
     last_path = run / "last.pt"
     if last_path.is_file():
-        state = torch.load(last_path, map_location=device, weights_only=True)
+        state = load_checkpoint(last_path, device)
+        keys = ("config", "optimizer", "rng", "history", "best_val_rmse_m", "best_epoch", "epoch")
+        for key in keys:
+            if key not in state:
+                raise ModelError(f"{last_path}: no {key!r} (not a last.pt of `ngsim train`)")
         old = {**LEGACY_DEFAULTS, **state["config"]}
         changed = [k for k in resume_keys if old.get(k) != config[k]]
         if changed == ["data_manifest_sha256"]:
@@ -198,9 +270,13 @@ def resume_or_start(
                 f"{run}: this run was started with {was}; give the same options to resume it "
                 "or another --out for a new run"
             )
-        net.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["rng"].cpu())
+        try:
+            net.load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+            torch.set_rng_state(state["rng"].cpu())
+        except (RuntimeError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ModelError(f"{last_path}: does not fit this run's network ({first})") from None
         return RunState(
             state["history"], state["best_val_rmse_m"], state["best_epoch"], state["epoch"]
         )

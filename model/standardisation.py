@@ -4,6 +4,7 @@ them (:class:`RecipeNetwork`): the half of :mod:`model.recipe` that is about uni
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -49,22 +50,53 @@ class Standardisation:
         """Read :meth:`save`'s file (a one-line ModelError when it is missing or broken)."""
         try:
             raw = json.loads(path.read_text(encoding="utf-8"))
-            return cls(
-                input_mean=tuple(raw["input_mean"]),
-                input_std=tuple(raw["input_std"]),
-                output_scale=tuple(raw["output_scale"]),
-                offset_baseline=bool(raw["offset_baseline"]),
-                history_step_s=float(raw["history_step_s"]),
-                future_step_s=float(raw["future_step_s"]),
-                split=str(raw.get("split", "train")),
-                samples=int(raw.get("samples", 0)),
-            )
         except FileNotFoundError:
             raise ModelError(f"{path}: missing (the run's recipe standardises)") from None
         except json.JSONDecodeError as exc:
             raise ModelError(f"{path}, line {exc.lineno}: not valid JSON ({exc.msg})") from None
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelError(f"{path}: expected the keys of {STATS_FILE} ({exc})") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelError(f"{path}: cannot read ({exc})") from None
+        if not isinstance(raw, dict):
+            raise ModelError(f"{path}: expected a JSON object with the keys of {STATS_FILE}")
+        missing = [k for k in _REQUIRED if k not in raw]
+        if missing:
+            raise ModelError(f"{path}: no {missing[0]!r} key (expected the keys of {STATS_FILE})")
+        pairs = {k: _pair(path, k, raw[k], positive=k != "input_mean") for k in _PAIRS}
+        steps = {k: _number(path, k, raw[k], positive=True) for k in _STEPS}
+        if not isinstance(raw["offset_baseline"], bool):
+            raise ModelError(f"{path}: offset_baseline must be true or false")
+        samples = raw.get("samples", 0)
+        if not isinstance(samples, int) or isinstance(samples, bool) or samples < 0:
+            raise ModelError(f"{path}: samples must be a whole number >= 0, got {samples!r}")
+        return cls(
+            **pairs,
+            **steps,
+            offset_baseline=raw["offset_baseline"],
+            split=str(raw.get("split", "train")),
+            samples=samples,
+        )
+
+
+_PAIRS = ("input_mean", "input_std", "output_scale")
+_STEPS = ("history_step_s", "future_step_s")
+_REQUIRED = (*_PAIRS, *_STEPS, "offset_baseline")
+
+
+def _number(path: Path, key: str, value: object, positive: bool) -> float:
+    """A finite JSON number (above zero when ``positive``), or a one-line ModelError."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or (positive and value <= 0):
+        what = "a finite number above 0" if positive else "a finite number"
+        raise ModelError(f"{path}: {key} must be {what}, got {value!r}")
+    return float(value)  # type: ignore[arg-type]
+
+
+def _pair(path: Path, key: str, value: object, positive: bool) -> tuple[float, float]:
+    """Two numbers (x, y) as :func:`_number` checks them."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise ModelError(f"{path}: {key} must be a list of two numbers (x, y), got {value!r}")
+    x, y = (_number(path, f"{key}[{i}]", v, positive) for i, v in enumerate(value))
+    return (x, y)
 
 
 def identity_statistics(data: TaskData, offset_baseline: bool) -> Standardisation:

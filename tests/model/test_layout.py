@@ -195,6 +195,7 @@ def _make_old(run: Path, build: Path) -> None:
     for name in ("last.pt", "best.pt"):
         state = torch.load(run / name, weights_only=True)
         state["config"] = old
+        del state["digest"]  # written before checkpoints carried one
         for row in state.get("history", []):
             row.pop("targets_per_s", None)
         torch.save(state, run / name)

@@ -24,6 +24,7 @@ from model.predict import predict
 from model.results import Predictions
 from model.shards import shard_files
 from model.train import train
+from tests.support.manifests import relist_files
 from tests.support.reference.mtp_reference import mtp_edges
 from tests.support.shard_factory import write_build
 
@@ -123,6 +124,7 @@ def test_broken_node_slots_are_named(build: Path, tmp_path: Path) -> None:
     (folder / "shards").mkdir(parents=True)
     pq.write_table(bad, folder / "shards" / "part-00000.parquet")
     (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
+    relist_files(folder)  # the rewritten shard is meant: its checksum is not what is tested
     with pytest.raises(ModelError, match="column node_slots: row 0 names an empty node"):
         MtpShards(folder)
 
@@ -346,6 +348,7 @@ def small_groups(build: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     pq.write_table(table.slice(0, half), folder / "shards/part-00000.parquet", row_group_size=40)
     pq.write_table(table.slice(half), folder / "shards/part-00001.parquet", row_group_size=40)
     (folder / "manifest.json").write_bytes((build / "manifest.json").read_bytes())
+    relist_files(folder)
     return folder
 
 

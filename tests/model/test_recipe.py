@@ -58,7 +58,7 @@ def test_recipe_is_recorded_and_reloaded(build: Path, default_run: Path, tmp_pat
     del old["recipe"]
     (paper / "config.json").write_text(json.dumps(old))
     state = torch.load(paper / "last.pt", weights_only=True)
-    del state["config"]["recipe"]
+    del state["config"]["recipe"], state["digest"]  # nor had it a digest
     torch.save(state, paper / "last.pt")
     net, loaded = load_run(paper)
     assert isinstance(net, GNNRNN) and loaded["recipe"] == "paper"

@@ -479,3 +479,169 @@ def case_id(case: tuple[Fault, str]) -> str:
     """A readable test id: `command: fault name`."""
     fault, command = case
     return re.sub(r"\s+", "-", f"{command}:{fault.name}")
+
+
+# ================= run folders and builds tampered with (train / evaluate), issue 22 ==========
+# A separate shape from FAULTS: each case damages a copy of a trained run folder (and of its
+# build) and gives the `ngsim train` or `ngsim evaluate` command line that meets the damage;
+# tests/cli/test_tampered_runs.py runs them. torch is imported only inside the cases.
+
+
+@dataclass(frozen=True)
+class RunFault:
+    """A damaged run folder or build: `tamper(run, build)` returns the argv that meets it."""
+
+    name: str
+    tamper: Callable[[Path, Path], list[str]]
+    message: str  # regex searched in the one line on stderr
+
+
+def _evaluate(run: Path, build: Path) -> list[str]:
+    return ["evaluate", str(run), "--data", str(build)]
+
+
+def _resume(run: Path, build: Path) -> list[str]:
+    return ["train", str(build), "--out", str(run), "--epochs", "2"]
+
+
+def _flip_bytes(path: Path, count: int, seed: int = 0, skip: int = 0) -> None:
+    """`count` bytes of `path` (past its first `skip`) XOR-ed with a random non-zero byte."""
+    data = bytearray(path.read_bytes())
+    noise = random.Random(seed)
+    for offset in noise.sample(range(skip, len(data)), count):
+        data[offset] ^= noise.randrange(1, 256)
+    path.write_bytes(bytes(data))
+
+
+def _rewrite_checkpoint(path: Path, change: Callable[[dict], None]) -> None:
+    """Load a checkpoint, change it, save it again with a sound digest (a deliberate edit)."""
+    import torch
+
+    from model.checkpoints import DIGEST_KEY, save_checkpoint
+
+    state = torch.load(path, weights_only=True)
+    state.pop(DIGEST_KEY, None)
+    change(state)
+    save_checkpoint(state, path)
+
+
+def _edit_json(path: Path, **changes: object) -> None:
+    import json
+
+    value = json.loads(path.read_text())
+    value.update(changes)
+    path.write_text(json.dumps(value))
+
+
+def _text_best(run: Path, build: Path) -> list[str]:
+    (run / "best.pt").write_text("these are not the weights you are looking for\n")
+    return _evaluate(run, build)
+
+
+class _Payload:
+    """An object whose unpickling would create a folder (it must never run)."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.mkdir, (str(self.marker),))
+
+
+def _malicious_best(run: Path, build: Path) -> list[str]:
+    import torch
+
+    torch.save({"model": {"w": _Payload(run / "PWNED")}, "epoch": 1}, run / "best.pt")
+    return _evaluate(run, build)
+
+
+def _string_statistics(run: Path, build: Path) -> list[str]:
+    _edit_json(run / "standardisation.json", input_mean="ab", input_std="cd")
+    return _evaluate(run, build)
+
+
+def _zero_input_std(run: Path, build: Path) -> list[str]:
+    _edit_json(run / "standardisation.json", input_std=[0.0, 1.0])
+    return _evaluate(run, build)
+
+
+def _future_points_ten(run: Path, build: Path) -> list[str]:
+    _edit_json(run / "config.json", future_points="ten")
+    return _evaluate(run, build)
+
+
+def _truncated_last(run: Path, build: Path) -> list[str]:
+    data = (run / "last.pt").read_bytes()
+    (run / "last.pt").write_bytes(data[: len(data) // 2])
+    return _resume(run, build)
+
+
+def _bit_flipped_last(run: Path, build: Path) -> list[str]:
+    _flip_bytes(run / "last.pt", 2000, seed=3)
+    return _resume(run, build)
+
+
+def _bit_flipped_best(run: Path, build: Path) -> list[str]:
+    _flip_bytes(run / "best.pt", 2000, seed=4)
+    return _evaluate(run, build)
+
+
+def _nan_weights(run: Path, build: Path) -> list[str]:
+    def poison(state: dict) -> None:
+        name = next(k for k, v in state["model"].items() if v.is_floating_point())
+        state["model"][name].view(-1)[0] = float("nan")
+
+    _rewrite_checkpoint(run / "best.pt", poison)
+    return _evaluate(run, build)
+
+
+def _mtp_checkpoint_in_stp_run(run: Path, build: Path) -> list[str]:
+    # the STP and MTP GR networks have the same weights' shapes: only the record tells them apart
+    _rewrite_checkpoint(run / "best.pt", lambda state: state["config"].update(task="mtp"))
+    return _evaluate(run, build)
+
+
+def _damaged_shard(argv: Callable[[Path, Path], list[str]]):
+    def tamper(run: Path, build: Path) -> list[str]:
+        _flip_bytes(build / "shards" / "part-00000.parquet", 64, seed=5, skip=4)
+        return argv(run, build)
+
+    return tamper
+
+
+_SHA_MISMATCH = r"part-00000\.parquet: does not match the manifest's sha256: the build is damaged"
+_DIGEST = r"best\.pt: (its bytes do not match the digest|cannot load \(cut short or damaged)"
+RUN_FAULTS: tuple[RunFault, ...] = (
+    RunFault("text best.pt", _text_best, r"best\.pt: not a checkpoint written by `ngsim train`"),
+    RunFault("malicious-pickle best.pt", _malicious_best, r"best\.pt: refused: it holds objects"),
+    RunFault("bit-flipped best.pt", _bit_flipped_best, _DIGEST),
+    RunFault(
+        "string statistics",
+        _string_statistics,
+        r"standardisation\.json: input_mean must be a list of two numbers",
+    ),
+    RunFault(
+        "zero input_std",
+        _zero_input_std,
+        r"standardisation\.json: input_std\[0\] must be a finite number above 0, got 0\.0",
+    ),
+    RunFault(
+        "future_points ten",
+        _future_points_ten,
+        r"config\.json: future_points must be a whole number, got 'ten'",
+    ),
+    RunFault("truncated last.pt", _truncated_last, r"last\.pt: cannot load \(cut short or damaged"),
+    RunFault("bit-flipped last.pt", _bit_flipped_last, _DIGEST.replace("best", "last")),
+    RunFault("NaN weights", _nan_weights, r"best\.pt: weight '.*' holds NaN or infinite values"),
+    RunFault(
+        "MTP checkpoint in an STP run",
+        _mtp_checkpoint_in_stp_run,
+        r"best\.pt: written by a run with task='mtp', but this run's config\.json says task='stp'",
+    ),
+    RunFault("damaged shard: evaluate", _damaged_shard(_evaluate), _SHA_MISMATCH),
+    RunFault(
+        "damaged shard: train",
+        _damaged_shard(lambda run, build: ["train", str(build), "--out", str(run / "new")]),
+        _SHA_MISMATCH,
+    ),
+)
