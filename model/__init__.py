@@ -14,5 +14,9 @@ named in :data:`model.registry.TASKS`; ``model/README.md`` says how to add one.
 from __future__ import annotations
 
 from model.errors import ModelError
+from model.tempfiles import keep_clean
+
+# before anything imports torch: its cache folder and PyG's generated files leave no trace
+keep_clean()
 
 __all__ = ["ModelError"]
