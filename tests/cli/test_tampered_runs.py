@@ -62,3 +62,20 @@ def test_tampered_run_gives_one_line_exit_1(
     assert "Traceback" not in result.output
     assert not (run_copy / "PWNED").exists()  # nothing in a file runs
     assert {"run": _snapshot(run), "build": _snapshot(data)} == before
+
+
+def test_a_checkpoint_from_before_digests_evaluates_with_one_note(
+    trained: tuple[Path, Path], tmp_path: Path
+) -> None:
+    import torch
+
+    run, data = trained
+    copy = Path(shutil.copytree(run, tmp_path / "run"))
+    state = torch.load(copy / "best.pt", weights_only=True)
+    del state["digest"]
+    torch.save(state, copy / "best.pt")
+    result = CliRunner().invoke(app, ["evaluate", str(copy), "--data", str(data)])
+    assert result.exit_code == 0, result.output
+    assert result.stderr.splitlines() == [
+        f"note: {copy / 'best.pt'}: written before checkpoints carried a digest; loaded unchecked"
+    ]
