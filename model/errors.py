@@ -1,6 +1,12 @@
-"""The one exception type the model package raises for problems a user can fix."""
+"""The exception types the model package raises for problems a user can fix."""
 
 from __future__ import annotations
+
+import errno
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 
 class ModelError(Exception):
@@ -9,3 +15,38 @@ class ModelError(Exception):
     The CLI prints the message (no traceback) and exits with code 1, as it does for
     ``ngsim_pipeline.errors.NgsimError``; ``model`` does not import ``ngsim_pipeline``.
     """
+
+
+class Interrupted(ModelError):
+    """Ctrl-C stopped the command; the message says what is left. The CLI exits with 130."""
+
+
+def is_no_space(exc: BaseException | None) -> bool:
+    """Whether an exception is a full disk (ENOSPC, or a library's text of it), or came of one."""
+    while exc is not None:
+        if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+            return True
+        if "no space left on device" in str(exc).lower():
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+@contextmanager
+def output_space(path: str | Path, tail: str = "nothing was replaced") -> Iterator[None]:
+    """Turn a full disk met while writing `path` into one ModelError naming it."""
+    try:
+        yield
+    except Interrupted:
+        raise
+    except Exception as exc:
+        if not is_no_space(exc):
+            raise
+        here = Path(path).absolute()
+        while not here.exists() and here != here.parent:
+            here = here.parent
+        try:
+            free = f" ({shutil.disk_usage(here).free / 2**20:,.1f} MB free)"
+        except OSError:
+            free = ""
+        raise ModelError(f"no space left on device writing {path}{free}; {tail}") from None

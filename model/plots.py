@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from model.errors import ModelError
+from model.errors import ModelError, output_space
 from model.evaluate import evaluate_with_data
 from model.plotstyle import colour_of, line_style, pyplot, save_png
 from model.registry import task_of_build, task_of_config
@@ -202,16 +202,17 @@ def plot(
     else:
         task = task_of_config(read_config(Path(runs[0])))
     out = Path(out_dir)
-    written = []
-    if "curves" in kinds and runs:
-        written.append(plot_curves(runs, out / f"{task.plot_prefix}curves.png"))
-    if "boxes" in kinds or "scenes" in kinds:
-        ev, data, task = evaluate_with_data(
-            list(runs), data_dir, split, device=device, other_build=other_build, note=note
-        )
-        if "boxes" in kinds:
-            written.append(plot_boxes(ev, out / f"{task.plot_prefix}boxes.png"))
-        if "scenes" in kinds:
-            path = out / f"{task.plot_prefix}scenes.png"
-            written.append(task.draw_scenes(data, ev, num_scenes, path))
-    return written
+    with output_space(out, tail="no file was left half-written"):
+        written = []
+        if "curves" in kinds and runs:
+            written.append(plot_curves(runs, out / f"{task.plot_prefix}curves.png"))
+        if "boxes" in kinds or "scenes" in kinds:
+            ev, data, task = evaluate_with_data(
+                list(runs), data_dir, split, device=device, other_build=other_build, note=note
+            )
+            if "boxes" in kinds:
+                written.append(plot_boxes(ev, out / f"{task.plot_prefix}boxes.png"))
+            if "scenes" in kinds:
+                path = out / f"{task.plot_prefix}scenes.png"
+                written.append(task.draw_scenes(data, ev, num_scenes, path))
+        return written

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,12 @@ def save_png(fig: Any, path: StrPath) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # no timestamp or software name in the PNG, so the same inputs give the same bytes
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    # beside the target, then renamed: a full disk or a kill leaves the old PNG, not half a new one
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        fig.savefig(tmp, format="png", metadata={"Software": None})
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
     return path

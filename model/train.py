@@ -30,7 +30,7 @@ import torch
 from model import distributed
 from model.build_digest import build_digest
 from model.device import resolve_device
-from model.errors import ModelError
+from model.errors import Interrupted, ModelError, is_no_space
 from model.metrics import HORIZONS_S, horizon_steps
 from model.recipe import (
     DEFAULT_RECIPE,
@@ -180,9 +180,19 @@ def run_training(opts: TrainOptions, console: Any = None) -> TrainResult:
             for epoch in range(s.start + 1, opts.epochs + 1):
                 row = run_epoch(s, epoch)
                 checkpoint(s, epoch, row, run_started)
-        except KeyboardInterrupt:
+        except Exception as exc:
+            if not is_no_space(exc):
+                raise
+            for tmp in s.run.glob("*.tmp"):  # a checkpoint or table cut short
+                tmp.unlink(missing_ok=True)
             done = len(s.state.history)
             raise ModelError(
+                f"no space left on device writing {s.run}; free some and the same command"
+                f" resumes after epoch {done}"
+            ) from None
+        except KeyboardInterrupt:
+            done = len(s.state.history)
+            raise Interrupted(
                 f"interrupted during epoch {done + 1}; the same command resumes {s.run} "
                 f"after epoch {done}"
             ) from None

@@ -205,17 +205,41 @@ def publish_dir(staged: Path, target: Path, *, replace: bool = True) -> None:
                 raise
             # Another build published meanwhile: --force replaces it, as below.
     if _exchange(staged, target):
-        if staged.is_symlink():  # the target was a link: it was swapped, not its folder
-            staged.unlink()
-        else:
-            shutil.rmtree(staged)  # now holds the old build
+        remove_old(staged)  # now holds the old build
         return
     # No atomic exchange here: move the old build aside first; a kill in between
     # leaves it beside the target, named .NAME.old-PID, for the user to restore.
     old = target.parent / f".{target.name}.old-{os.getpid()}"
     os.rename(target, old)
     os.rename(staged, target)
-    shutil.rmtree(old)
+    remove_old(old)
+
+
+def remove_old(path: Path) -> None:
+    """Remove the old copy after a new one is published; never raises (the new one is in place).
+
+    Callers check beforehand that the old copy can be removed; if it still cannot (its
+    modes changed meanwhile), folders are made writable once and what stays is left under
+    its staging name, which the next run of the command removes.
+    """
+    if path.is_symlink():  # the target was a link: it was swapped, not its folder
+        with contextlib.suppress(OSError):
+            path.unlink()
+        return
+
+    def unlock(_fn: object, failed: str, _exc: object) -> None:
+        with contextlib.suppress(OSError):
+            parent = os.path.dirname(failed)
+            os.chmod(parent, os.stat(parent).st_mode | 0o700)
+            if os.path.isdir(failed) and not os.path.islink(failed):
+                os.chmod(failed, os.stat(failed).st_mode | 0o700)
+                shutil.rmtree(failed, ignore_errors=True)
+            else:
+                os.unlink(failed)
+
+    with contextlib.suppress(OSError):
+        shutil.rmtree(path, onerror=unlock)
+    shutil.rmtree(path, ignore_errors=True)
 
 
 def discard(staged: Path) -> None:

@@ -24,8 +24,8 @@ from ngsim_pipeline.atomic import (
     remove_dead_leftovers,
 )
 from ngsim_pipeline.build_input import is_duckdb_file, load, load_input
-from ngsim_pipeline.errors import NgsimError
-from ngsim_pipeline.guards import check_paths
+from ngsim_pipeline.errors import NgsimError, output_space
+from ngsim_pipeline.guards import check_paths, check_target
 from ngsim_pipeline.inspect_db import INSPECT_DB_NAME, write_inspect_db
 from ngsim_pipeline.manifest import MANIFEST_NAME, build_manifest, write_manifest
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
@@ -89,23 +89,7 @@ def _pipeline_connection(scratch: Path, task: Task) -> duckdb.DuckDBPyConnection
 
 
 def _check_target(out_dir: Path, force: bool) -> None:
-    if not out_dir.exists():
-        return
-    if not out_dir.is_dir():
-        raise NgsimError(f"{out_dir} exists and is not a folder")
-    try:
-        empty = not any(out_dir.iterdir())
-    except OSError as exc:
-        raise NgsimError(f"--out {out_dir}: cannot be read ({exc.strerror or exc})") from None
-    if empty:
-        return
-    if not (out_dir / MANIFEST_NAME).exists():
-        raise NgsimError(
-            f"{out_dir} exists and holds files that are not an ngsim build; "
-            "choose another --out (--force only replaces an earlier build)"
-        )
-    if not force:
-        raise NgsimError(f"{out_dir} already holds a build; pass --force to replace it")
+    check_target(out_dir, force, MANIFEST_NAME, "a build")
 
 
 def build(
@@ -142,9 +126,28 @@ def build(
         raise NgsimError(
             f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
         ) from None
-    clock = _PhaseClock()
     # Spill folders of killed builds (the name holds the pid that made it).
     remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
+    # a full disk (the build's or the spill folder's): one line, the staged folder removed
+    with output_space(out_dir):
+        return _build_staged(inputs, out_dir, target, staged, params, location, segment,
+                             force, twin, on_progress)  # fmt: skip
+
+
+def _build_staged(
+    inputs: Sequence[str | Path],
+    out_dir: Path,
+    target: Path,
+    staged: Path,
+    params: BuildParams,
+    location: str | None,
+    segment: str | None,
+    force: bool,
+    twin: str,
+    on_progress: ProgressCallback | None,
+) -> BuildResult:
+    """Build into `staged` and publish it as `target`; `staged` is gone either way."""
+    clock = _PhaseClock()
     try:
         with tempfile.TemporaryDirectory(prefix=f"ngsim-build-{os.getpid()}-") as scratch:
             task = get_task(params.task)

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ngsim_pipeline.atomic import file_sha256, fsync_handle, write_json_atomic
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.errors import Interrupted, NgsimError, is_no_space, output_space
 from ngsim_pipeline.progress import ProgressCallback
 from ngsim_pipeline.sources.segments import LOCATIONS
 
@@ -105,6 +105,8 @@ def _with_retries(what: str, options: DownloadOptions, fetch: Callable[[], T]) -
         try:
             return fetch()
         except (OSError, EOFError, http.client.HTTPException) as exc:
+            if is_no_space(exc):  # our disk, not the connection: retrying cannot help
+                raise
             last = exc
             if attempt < options.retries:
                 time.sleep(options.retry_wait_s * (attempt + 1))
@@ -310,7 +312,12 @@ def download(
             done.append(complete)
             continue
         fetch = download_zip if zips else download_rows
-        item = fetch(out_dir, location, options, on_progress)
+        resume = f"the same command resumes the download into {out_dir}"
+        try:
+            with output_space(out_dir, tail=f"free some space and {resume}"):
+                item = fetch(out_dir, location, options, on_progress)
+        except KeyboardInterrupt:
+            raise Interrupted(f"interrupted; {resume}") from None
         record["files"][item.name] = {
             "location": location,
             "source": options.base_url.rstrip("/"),

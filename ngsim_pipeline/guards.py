@@ -45,3 +45,52 @@ def check_paths(output: Path, inputs: Sequence[str | Path], flag: str) -> None:
             raise NgsimError(f"{flag} {output} is the input {given}: choose another {flag}")
         if output.resolve() in path.resolve().parents:
             raise NgsimError(f"{flag} {output} holds the input {given}: choose another {flag}")
+
+
+#: Check with the effective ids and capabilities (those a removal runs with) where possible.
+_EFFECTIVE = os.access in os.supports_effective_ids
+
+
+def read_only_in(folder: Path) -> Path | None:
+    """The first folder in `folder` (itself included) whose entries this process cannot remove.
+
+    Replacing a folder removes the old copy after the new one is published: checked first,
+    so that a read-only old copy refuses the command before anything changes.
+    """
+    for root, dirs, _ in os.walk(folder):
+        if not os.access(root, os.W_OK | os.X_OK, effective_ids=_EFFECTIVE):
+            return Path(root)
+        dirs[:] = [d for d in dirs if not os.path.islink(os.path.join(root, d))]
+    return None
+
+
+def check_target(out_dir: Path, force: bool, marker: str, kind: str, flag: str = "--out") -> None:
+    """Refuse an output folder that holds anything but an earlier output of the same kind
+    (recognised by its `marker` file), one without --force, and one that cannot be replaced.
+
+    `kind` names the output with its article ("a build", "an export").
+    """
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise NgsimError(f"{out_dir} exists and is not a folder")
+    try:
+        empty = not any(out_dir.iterdir())
+    except OSError as exc:
+        raise NgsimError(f"{flag} {out_dir}: cannot be read ({exc.strerror or exc})") from None
+    if empty:
+        return
+    noun = kind.split(" ", 1)[-1]
+    if not (out_dir / marker).exists():
+        raise NgsimError(
+            f"{out_dir} exists and holds files that are not an ngsim {noun}; "
+            f"choose another {flag} (--force only replaces an earlier {noun})"
+        )
+    if not force:
+        raise NgsimError(f"{out_dir} already holds {kind}; pass --force to replace it")
+    locked = read_only_in(out_dir)
+    if locked is not None:
+        raise NgsimError(
+            f"{flag} {out_dir}: cannot replace it, {locked} is read-only; make it writable"
+            f" or choose another {flag} (nothing was changed)"
+        )

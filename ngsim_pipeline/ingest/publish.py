@@ -10,7 +10,7 @@ from pathlib import Path
 import duckdb
 
 from ngsim_pipeline.atomic import remove_dead_leftovers
-from ngsim_pipeline.errors import NgsimError, first_line
+from ngsim_pipeline.errors import NgsimError, first_line, output_space
 from ngsim_pipeline.guards import check_paths
 from ngsim_pipeline.ingest.load import IngestResult, load_tracks
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
@@ -61,6 +61,22 @@ def ingest(
     leftovers = (tmp, tmp.with_name(tmp.name + ".wal"))
     for path in leftovers:
         path.unlink(missing_ok=True)
+    with output_space(db):  # a full disk: the database named, not the input being read
+        return _write_db(db, tmp, leftovers, inputs, location, segment, on_progress, twin, params)
+
+
+def _write_db(
+    db: Path,
+    tmp: Path,
+    leftovers: tuple[Path, ...],
+    inputs: Sequence[str | Path],
+    location: str | None,
+    segment: str | None,
+    on_progress: ProgressCallback | None,
+    twin: str,
+    params: BuildParams,
+) -> IngestResult:
+    """Load into the temporary database `tmp` and rename it to `db`; `tmp` is gone either way."""
     try:
         try:
             con = duckdb.connect(str(tmp))

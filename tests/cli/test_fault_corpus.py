@@ -18,7 +18,13 @@ from ngsim_pipeline.ingest import ingest
 from tests.support.fault_corpus import STEM, Fault, Goods, case_id, fault_cases
 from tests.support.privileges import without_root_override
 
-QUIET = {"ingest": ["--no-progress"], "build": ["--quiet"], "sql": [], "explain": []}
+QUIET = {
+    "ingest": ["--no-progress"],
+    "build": ["--quiet"],
+    "sql": [],
+    "explain": [],
+    "export": [],
+}
 HANG_LIMIT_S = 30  # a command that reads a pipe waits forever: fail instead
 
 

@@ -479,3 +479,73 @@ def case_id(case: tuple[Fault, str]) -> str:
     """A readable test id: `command: fault name`."""
     fault, command = case
     return re.sub(r"\s+", "-", f"{command}:{fault.name}")
+
+
+# ---------- i22 outputs: where export writes, and --force onto folders it cannot replace
+
+
+def _export_into(where: Callable[[Path, Goods], Path]):
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        return {"export": [str(goods.build), "--out", str(where(tmp, goods)), "--force"]}
+
+    return argv
+
+
+def _users_folder(tmp: Path, goods: Goods) -> Path:
+    folder = tmp / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("the user's own file\n")
+    return folder
+
+
+def _read_only_export(tmp: Path, goods: Goods) -> Path:
+    folder = tmp / "old-export"
+    folder.mkdir()
+    (folder / "export.json").write_text('{"format": "cslstm-mat", "files": {}}\n')
+    (folder / "TrainSet.mat").write_bytes(b"old")
+    folder.chmod(0o555)
+    return folder
+
+
+def _read_only_build(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    folder = tmp / "old-build"
+    shutil.copytree(goods.build, folder)
+    folder.chmod(0o555)
+    return {"build": [str(goods.raw), "--out", str(folder), "--force"]}
+
+
+FAULTS = (
+    *FAULTS,
+    Fault(
+        "export --out is its build",
+        ("export",),
+        _export_into(lambda tmp, goods: goods.build),
+        r"--out .* is the input .*: choose another --out",
+    ),
+    Fault(
+        "export --out holds its build",
+        ("export",),
+        _export_into(lambda tmp, goods: goods.build.parent),
+        r"--out .* holds the input .*: choose another --out",
+    ),
+    Fault(
+        "export --force onto the user's files",
+        ("export",),
+        _export_into(_users_folder),
+        r"holds files that are not an ngsim export; choose another --out",
+    ),
+    Fault(
+        "export --force onto a read-only export",
+        ("export",),
+        _export_into(lambda tmp, goods: _read_only_export(tmp, goods)),
+        r"cannot replace it, .*old-export is read-only",
+        unprivileged=True,
+    ),
+    Fault(
+        "build --force onto a read-only build",
+        ("build",),
+        _read_only_build,
+        r"cannot replace it, .*old-build is read-only",
+        unprivileged=True,
+    ),
+)

@@ -17,8 +17,16 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from ngsim_pipeline.atomic import discard, fsync_tree, partial_dir, publish_dir
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.atomic import (
+    discard,
+    file_sha256,
+    fsync_tree,
+    partial_dir,
+    publish_dir,
+    write_json_atomic,
+)
+from ngsim_pipeline.errors import NgsimError, output_space
+from ngsim_pipeline.guards import check_paths, check_target
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
 from ngsim_pipeline.shards import build_files
 
@@ -27,6 +35,8 @@ MAT_HEADER = b"MATLAB 5.0 MAT-file, Platform: ngsim-pipeline, CS-LSTM protocol e
 MAT_FILES = {"train": "TrainSet.mat", "val": "ValSet.mat", "test": "TestSet.mat"}
 TRAJ_LEADING = ("ds_id", "vehicle_id", "frame", "local_x", "local_y", "lane_id")
 TRAJ_LABELS = ("lat_maneuver", "lon_maneuver")
+#: Written with the files: marks the folder as an export, the only kind --force replaces.
+EXPORT_RECORD = "export.json"
 
 
 def _read(paths: list[Path], columns: list[str], split: str) -> pa.Table:
@@ -69,15 +79,6 @@ def tracks_cells(tracks: pa.Table) -> np.ndarray:
     return cells
 
 
-def _check_out(out_dir: Path, force: bool) -> None:
-    if not out_dir.exists():
-        return
-    if not out_dir.is_dir():
-        raise NgsimError(f"{out_dir} exists and is not a folder")
-    if any(out_dir.iterdir()) and not force:
-        raise NgsimError(f"{out_dir} is not empty; pass --force to replace it")
-
-
 def export_cslstm_mat(
     build_dir: str | Path,
     out_dir: str | Path,
@@ -86,9 +87,11 @@ def export_cslstm_mat(
     on_split: Callable[[str, int], None] | None = None,
 ) -> list[Path]:
     """Write the three `.mat` files of a CS-LSTM build into `out_dir`, atomically."""
-    from scipy.io import savemat
+    import scipy.io  # noqa: F401  (the `mat` extra: missing, the command says how to get it)
 
     build_dir, out_dir = Path(build_dir), Path(out_dir)
+    check_paths(out_dir, [build_dir], "--out")
+    check_target(out_dir, force, EXPORT_RECORD, "an export")
     if not (build_dir / MANIFEST_NAME).is_file():
         raise NgsimError(f"{build_dir}: not an ngsim build (no {MANIFEST_NAME})")
     manifest = read_manifest(build_dir)
@@ -97,11 +100,33 @@ def export_cslstm_mat(
             f"{build_dir}: a {manifest.get('task')!r} build; the cslstm-mat export needs a"
             " build made with --preset cslstm"
         )
-    _check_out(out_dir, force)
     shard_paths = build_files(build_dir, manifest, "shards")
     track_paths = build_files(build_dir, manifest, "tracks")
+    # A link to an export: replace the folder it points to, and keep the link (as build does).
+    target = out_dir.resolve() if out_dir.is_symlink() else out_dir
+    try:
+        staged = partial_dir(target)
+    except OSError as exc:
+        raise NgsimError(
+            f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
+        ) from None
+    with output_space(out_dir):
+        _write(staged, target, shard_paths, track_paths, force, on_split)
+    return [out_dir / name for name in MAT_FILES.values()]
+
+
+def _write(
+    staged: Path,
+    target: Path,
+    shard_paths: list[Path],
+    track_paths: list[Path],
+    force: bool,
+    on_split: Callable[[str, int], None] | None,
+) -> None:
+    """Write the files into `staged` and publish it as `target`; `staged` is gone either way."""
+    from scipy.io import savemat
+
     sample_columns = [*TRAJ_LEADING, *TRAJ_LABELS, "grid", "split"]
-    staged = partial_dir(out_dir)
     try:
         for split, name in MAT_FILES.items():
             traj = traj_matrix(_read(shard_paths, sample_columns, split))
@@ -114,9 +139,10 @@ def export_cslstm_mat(
                 handle.write(MAT_HEADER)
             if on_split is not None:
                 on_split(split, traj.shape[0])
+        files = {n: file_sha256(staged / n) for n in MAT_FILES.values()}
+        write_json_atomic(staged / EXPORT_RECORD, {"format": "cslstm-mat", "files": files})
         fsync_tree(staged)
-        publish_dir(staged, out_dir)
+        publish_dir(staged, target, replace=force)
     except BaseException:
         discard(staged)
         raise
-    return [out_dir / name for name in MAT_FILES.values()]
