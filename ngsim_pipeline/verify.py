@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ngsim_pipeline.atomic import file_sha256
 from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.manifest import MANIFEST_NAME, read_manifest
-from ngsim_pipeline.atomic import file_sha256
 
 #: The manifest's lists of files, each entry ``{"name", "rows", "sha256"}``.
 FILE_LISTS = ("shards", "tracks")
