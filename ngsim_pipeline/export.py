@@ -6,7 +6,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.manifest import MANIFEST_NAME
 from ngsim_pipeline.tasks import Exporter, all_tasks
+from ngsim_pipeline.verify import verify_build_files
 
 
 def exporters() -> dict[str, Exporter]:
@@ -27,6 +29,8 @@ def export(
     if fmt not in known:
         raise NgsimError(f"--format expects one of {', '.join(known)}, got {fmt!r}")
     exporter = known[fmt]
+    if (Path(build_dir) / MANIFEST_NAME).is_file():
+        verify_build_files(Path(build_dir))  # a damaged build is refused, never exported
     try:
         return exporter.write(Path(build_dir), Path(out_dir), force=force, on_split=on_split)
     except ImportError as exc:  # an optional dependency (an extra) is missing

@@ -60,3 +60,17 @@ def test_a_manifest_without_lists_is_not_checked(cslstm_build: Path, tmp_path: P
     (copy / "manifest.json").write_text(json.dumps(manifest))
     _flip(copy / "shards" / "part-00000.parquet")
     verify_build_files(copy)
+
+
+def test_a_damaged_build_is_not_exported(cslstm_build: Path, tmp_path: Path) -> None:
+    pytest.importorskip("scipy")
+    from ngsim_pipeline.export import export
+
+    copy = Path(shutil.copytree(cslstm_build, tmp_path / "b"))
+    part = copy / "tracks" / "part-00000.parquet"
+    _flip(part)
+    out = tmp_path / "mat"
+    with pytest.raises(NgsimError, match=rf"^{part}: does not match the manifest's sha256"):
+        export(copy, out, "cslstm-mat")
+    assert not out.exists()
+    assert export(cslstm_build, out, "cslstm-mat")  # the sound build still exports
