@@ -134,6 +134,9 @@ def _plan(
     skipped: list[str] = []
     shaped: list[tuple[Candidate, Shape]] = []
     for cand in candidates:
+        if cand.skip is not None:  # a zip member told from its first bytes, not extracted
+            skipped.append(f"{cand.name} ({cand.skip})")
+            continue
         try:
             shape = detect(cand.path, cand.shown)
         except NotNgsim as exc:

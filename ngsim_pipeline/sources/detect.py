@@ -1,12 +1,17 @@
-"""Tell an NGSIM file's shape from its first bytes: text, per-segment CSV or combined CSV."""
+"""Tell an NGSIM file's shape from its first bytes: text, per-segment CSV or combined CSV.
+
+The bytes come from a file, or straight from a zip member's stream (nothing extracted).
+"""
 
 from __future__ import annotations
 
 import csv
 import gzip
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 from ngsim_pipeline.columns import COLUMNS
 from ngsim_pipeline.errors import InputError
@@ -26,6 +31,7 @@ GZIP_MAGIC = b"\x1f\x8b"
 ZIP_MAGIC = b"PK\x03\x04"
 EMPTY_ZIP_MAGIC = b"PK\x05\x06"  # an archive with no members: only its end record
 UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
+UTF32_BOMS = (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")  # tested first: FF FE starts both
 _BOM = "\ufeff"
 
 
@@ -58,42 +64,52 @@ def is_zip(path: Path) -> bool:
         return fh.read(4) in (ZIP_MAGIC, EMPTY_ZIP_MAGIC)
 
 
-def _utf16(raw: bytes) -> str | None:
-    """The text of UTF-16 bytes (with a byte-order mark, or ASCII with every other byte 0)."""
+def _wide(raw: bytes) -> tuple[str, str] | None:
+    """(encoding name, text) of UTF-32 or UTF-16 bytes (a byte-order mark, or ASCII with
+    the other bytes of each character 0), else None. UTF-32 is told first: its bytes
+    also have every other byte 0, and its little-endian mark begins with UTF-16's."""
+    if raw[:4] in UTF32_BOMS:
+        return "UTF-32", raw[: len(raw) // 4 * 4].decode("utf-32", errors="replace")
     if raw[:2] in UTF16_BOMS:
-        return raw.decode("utf-16", errors="replace")
+        return "UTF-16", raw[: len(raw) // 2 * 2].decode("utf-16", errors="replace")
     sample = raw[:4096]
+    if len(sample) >= 16:
+        n = len(sample) // 4 * 4
+        for text_at, encoding in ((0, "utf-32-le"), (3, "utf-32-be")):
+            zeros = [sample[i:n:4] for i in range(4) if i != text_at]
+            if all(z.count(0) == len(z) for z in zeros):
+                return "UTF-32", sample[:n].decode(encoding, errors="replace")
     if len(sample) >= 8:
         for zeros, encoding in ((sample[1::2], "utf-16-le"), (sample[0::2], "utf-16-be")):
             if zeros.count(0) == len(zeros):
-                return sample.decode(encoding, errors="replace")
+                return "UTF-16", sample[: len(sample) // 2 * 2].decode(encoding, errors="replace")
     return None
 
 
-def _head(path: Path, name: str) -> tuple[str, str]:
-    """First bytes of the file, decompressed, as text; and the compression."""
-    with path.open("rb") as fh:
+def _head(open_bytes: Callable[[], BinaryIO], name: str) -> tuple[str, str]:
+    """First bytes of the stream, decompressed, as text; and the compression."""
+    with open_bytes() as fh:
         magic = fh.read(2)
     compression = "gzip" if magic == GZIP_MAGIC else "none"
-    try:
+    with open_bytes() as fh:
         if compression == "gzip":
-            with gzip.open(path, "rb") as fh:
-                raw = fh.read(SNIFF_BYTES)
+            try:
+                with gzip.GzipFile(fileobj=fh, mode="rb") as gz:
+                    raw = gz.read(SNIFF_BYTES)
+            except (OSError, EOFError, zlib.error) as exc:
+                raise InputError(name, f"not a readable gzip file ({exc})") from None
         else:
-            with path.open("rb") as fh:
-                raw = fh.read(SNIFF_BYTES)
-    except (OSError, EOFError, zlib.error) as exc:
-        raise InputError(name, f"not a readable gzip file ({exc})") from None
-    wide = _utf16(raw)
+            raw = fh.read(SNIFF_BYTES)
+    wide = _wide(raw)
     if wide is not None:
-        _refuse_utf16(wide, name)
+        _refuse_wide(*wide, name)
     text = raw.decode("utf-8", errors="replace")
     return text.removeprefix(_BOM), compression
 
 
-def _refuse_utf16(text: str, name: str) -> None:
-    """UTF-16 holding NGSIM rows stops the run (InputError); other UTF-16 text is no NGSIM."""
-    problem = "the file is UTF-16 text, expected UTF-8: re-save it as UTF-8"
+def _refuse_wide(encoding: str, text: str, name: str) -> None:
+    """UTF-16/32 holding NGSIM rows stops the run (InputError); other such text is no NGSIM."""
+    problem = f"the file is {encoding} text, expected UTF-8: re-save it as UTF-8"
     line = _first_line(text.removeprefix(_BOM)) or ""
     tokens = line.split()
     looks_ngsim = "vehicle_id" in line.lower() or (
@@ -121,9 +137,14 @@ def _is_number(token: str) -> bool:
 
 def detect(path: Path, name: str) -> Shape:
     """Shape of one (possibly gzipped) file; NotNgsim if it is none of the three."""
-    if path.stat().st_size == 0:
+    return detect_stream(lambda: path.open("rb"), path.stat().st_size, name)
+
+
+def detect_stream(open_bytes: Callable[[], BinaryIO], size: int, name: str) -> Shape:
+    """Shape of the bytes that ``open_bytes()`` reads (a file or a zip member) of ``size``."""
+    if size == 0:
         raise NotNgsim("the file is empty")
-    text, compression = _head(path, name)
+    text, compression = _head(open_bytes, name)
     if "\x00" in text[:4096] and compression == "none":
         raise NotNgsim("binary file")
     line = _first_line(text)

@@ -163,6 +163,33 @@ def _utf16(tmp: Path) -> Path:
     return path
 
 
+def _utf32(tmp: Path) -> Path:
+    path = tmp / f"{STEM}.txt"
+    path.write_bytes("".join(txt_line(r) + "\n" for r in make_rows(2, 3)).encode("utf-32-le"))
+    return path
+
+
+def _zip_bomb(tmp: Path) -> Path:
+    """One NGSIM line repeated: 11 MB that deflate to about 11 kB (a thousand-fold)."""
+    line = (txt_line(make_rows(1, 1)[0]) + "\n").encode()
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(f"us-101/{STEM}.txt", line * 100_000)
+    return path
+
+
+def _encrypted_member(tmp: Path) -> Path:
+    """A member flagged as encrypted (zipfile cannot write one; the flag is what is read)."""
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr(f"{STEM}.txt", "".join(txt_line(r) + "\n" for r in make_rows(2, 3)))
+    data = bytearray(path.read_bytes())
+    for magic, flag_at in ((b"PK\x03\x04", 6), (b"PK\x01\x02", 8)):
+        data[data.find(magic) + flag_at] |= 0x1
+    path.write_bytes(bytes(data))
+    return path
+
+
 def _vehicle_id_zero(tmp: Path) -> Path:
     rows = make_rows(2, 3)
     rows[2]["vehicle_id"] = 0  # data row 3: line 4 after the header
@@ -313,6 +340,17 @@ FAULTS: tuple[Fault, ...] = (
     ),
     _input_fault("empty zip", _empty_zip, r"CA.zip: the zip archive is empty"),
     _input_fault("utf-16", _utf16, rf"{STEM}.csv: the file is UTF-16 text.*re-save it as UTF-8"),
+    _input_fault("utf-32", _utf32, rf"{STEM}.txt: the file is UTF-32 text.*re-save it as UTF-8"),
+    _input_fault(
+        "zip bomb",
+        _zip_bomb,
+        rf"CA.zip:us-101/{STEM}.txt: expands [\d,]+-fold .* over the limit of 100-fold",
+    ),
+    _input_fault(
+        "encrypted zip member",
+        _encrypted_member,
+        rf"CA.zip:{STEM}.txt: the member is encrypted",
+    ),
     _input_fault(
         "vehicle id 0",
         _vehicle_id_zero,
