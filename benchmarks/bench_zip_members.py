@@ -8,8 +8,9 @@ Makes zips of N/4, N/2 and N members (N = ``--members``, 20,000 by default) of o
 - ``ngsim``: N small NGSIM recordings (one vehicle, three frames each, in folders of their
   own): each is extracted and read by DuckDB, one statement per file.
 
-and times ``ingest`` of each in a fresh child process. Prints the seconds and the seconds
-per 1,000 members: linear when that stays flat as N grows (before issue 22 the scratch
+and times ``ingest`` of each in a fresh child process. Prints the wall and CPU seconds and
+the CPU seconds per 1,000 members (CPU time: on a shared machine wall time mostly measures
+the wait for a core): linear when that stays flat as N grows (before issue 22 the scratch
 folder was listed once per member, and 20,000 members took 519 s).
 Run: ``python benchmarks/bench_zip_members.py [--members N] [--kind other|ngsim|both]``.
 """
@@ -34,10 +35,11 @@ STEM = "trajectories-0750am-0805am"
 INGEST = """
 import time
 from ngsim_pipeline.ingest import ingest
-started = time.perf_counter()
+started, cpu = time.perf_counter(), time.process_time()
 found = ingest([{archive!r}], {db!r}, progress=False)
 _result = {{
     "seconds": time.perf_counter() - started,
+    "ingest_cpu_s": time.process_time() - cpu,
     "files": len(found.files),
     "skipped": len(found.skipped),
 }}
@@ -75,10 +77,11 @@ def main() -> None:
             for n in (args.members // 4, args.members // 2, args.members):
                 archive = make_zip(folder / f"{kind}-{n}.zip", n, kind)
                 run = in_child(INGEST.format(archive=str(archive), db=str(folder / "out.duckdb")))
-                per_1000.append(run.seconds / n * 1000)
+                cpu_s = run.result["ingest_cpu_s"]
+                per_1000.append(cpu_s / n * 1000)
                 print(
-                    f"{kind:5s} {n:7,} members: {run.seconds:8.2f} s"
-                    f" ({per_1000[-1]:.3f} s per 1,000; {run.result['files']:,} read,"
+                    f"{kind:5s} {n:7,} members: {run.seconds:8.2f} s, CPU {cpu_s:8.2f} s"
+                    f" ({per_1000[-1]:.3f} CPU s per 1,000; {run.result['files']:,} read,"
                     f" {run.result['skipped']:,} skipped), peak {run.peak_rss_mb:,.0f} MB"
                 )
                 archive.unlink()
@@ -87,7 +90,7 @@ def main() -> None:
             rows.append(
                 GoalRow(
                     "zip", f"{kind}: {args.members:,} members", None, run.seconds,
-                    run.peak_rss_mb, "linear: per-member s within 1.5x", growth <= 1.5,
+                    run.peak_rss_mb, "linear: CPU s/member within 1.5x", growth <= 1.5,
                 )
             )  # fmt: skip
     save_rows("zip", rows, load_average())

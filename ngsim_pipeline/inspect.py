@@ -1,12 +1,20 @@
-"""Opening a finished build to query its relations (as polars DataFrames) with SQL."""
+"""Opening a finished build to query its relations (as polars DataFrames) with SQL.
+
+:meth:`Build.sql` hands back a whole result; :meth:`Build.stream` hands it back in Arrow
+batches as DuckDB makes them, so that `ngsim sql` holds one batch at a time whatever the
+result's size.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import duckdb
 import polars as pl
+import pyarrow as pa
 
 from ngsim_pipeline.build import INSPECT_DB_NAME
 from ngsim_pipeline.errors import NgsimError, first_line
@@ -24,6 +32,31 @@ LOCKED_DOWN = (
     ("autoinstall_known_extensions", False),
     ("lock_configuration", True),
 )
+
+
+BATCH_ROWS = 10_000  # rows per streamed batch: a few MB for the widest relation
+
+
+@dataclass
+class Streamed:
+    """A query's result as it comes: its column names, then its rows in Arrow batches."""
+
+    columns: list[str]
+    batches: Iterator[pa.RecordBatch]
+
+
+def _failed(exc: BaseException) -> NgsimError:
+    return NgsimError(f"query failed: {first_line(exc)}")
+
+
+def _batches(reader: pa.RecordBatchReader) -> Iterator[pa.RecordBatch]:
+    """The reader's batches; an error while DuckDB makes one (Arrow hands it on) as one line."""
+    try:
+        yield from reader
+    except (duckdb.Error, pa.ArrowException, OSError, RuntimeError) as exc:
+        raise _failed(exc) from None
+    finally:
+        reader.close()  # a result not read to its end: DuckDB stops making it
 
 
 class Build:
@@ -79,7 +112,27 @@ class Build:
             # A statement without a result (e.g. `pragma`, `set`) gives no rows.
             return pl.DataFrame() if result is None else result.pl()
         except duckdb.Error as exc:
-            raise NgsimError(f"query failed: {first_line(exc)}") from None
+            raise _failed(exc) from None
+
+    def stream(self, query: str, batch_rows: int = BATCH_ROWS) -> Streamed:
+        """Run a read-only query; its result as batches of ``batch_rows`` rows, as they come.
+
+        A statement without a result (e.g. `set`) gives no columns and no batches.
+        """
+        if not query.strip():
+            raise NgsimError("the query is empty: give a SQL statement, e.g. 'show tables'")
+        try:
+            result = self.con.sql(query)
+            if result is None:
+                return Streamed([], iter(()))
+            reader = result.to_arrow_reader(batch_rows)
+        except (duckdb.Error, RuntimeError) as exc:  # RuntimeError: DuckDB's Ctrl-C
+            raise _failed(exc) from None
+        return Streamed(list(reader.schema.names), _batches(reader))
+
+    def interrupt(self) -> None:
+        """Stop the query now running (safe from another thread or a signal handler)."""
+        self.con.interrupt()
 
     def close(self) -> None:
         """Close the database connection."""
