@@ -25,6 +25,7 @@ from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.pipeline import RelationRun, materialised_relations, run_pipeline
 from ngsim_pipeline.progress import step_progress
 from ngsim_pipeline.shards import write_cslstm_tracks, write_shards
+from ngsim_pipeline.sources.ingested import check_ingested
 from ngsim_pipeline.sources.integrity import RUNS
 
 INSPECT_DB_NAME = "inspect.duckdb"
@@ -121,12 +122,7 @@ def _copy_ingested(
         ) from None
     try:
         tables = {row[0] for row in source.execute("show tables").fetchall()}
-        missing = {"tracks", "ingest_report"} - tables
-        if missing:
-            raise NgsimError(
-                f"{db_path}: not a database written by `ngsim ingest`"
-                f" (missing tables: {', '.join(sorted(missing))})"
-            )
+        check_ingested(source, db_path, tables)  # tables, columns and rows, in one line
         _check_ingest_settings(source, db_path, params)
         # id_runs is absent from databases of older versions
         data = {

@@ -222,6 +222,27 @@ def _checksum_failing_duckdb(goods: Goods, tmp: Path) -> Path:
     return path
 
 
+def _duckdb_edited(goods: Goods, tmp: Path, name: str, *statements: str) -> Path:
+    """A copy of the good database with ``statements`` run on it."""
+    import duckdb
+
+    path = Path(shutil.copy(goods.db, tmp / name))
+    with duckdb.connect(str(path)) as con:
+        for statement in statements:
+            con.execute(statement)
+    return path
+
+
+def _ingested_without_rows(goods: Goods, tmp: Path) -> Path:
+    return _duckdb_edited(goods, tmp, "empty.duckdb", "delete from tracks", "delete from id_runs")
+
+
+def _ingested_with_other_columns(goods: Goods, tmp: Path) -> Path:
+    return _duckdb_edited(
+        goods, tmp, "other.duckdb", "create or replace table tracks as select 1 as a"
+    )
+
+
 # ---------- faults of each command
 
 
@@ -372,6 +393,19 @@ FAULTS: tuple[Fault, ...] = (
         ("build",),
         _db_input(_checksum_failing_duckdb),
         r"damaged.duckdb: (cannot open as a|damaged) DuckDB database: .*checksum",
+    ),
+    Fault(
+        "ingested database without rows",
+        ("build",),
+        _db_input(_ingested_without_rows),
+        r"empty.duckdb: the ingested database holds no rows \(table tracks is empty\)",
+    ),
+    Fault(
+        "database whose tracks has other columns",
+        ("build",),
+        _db_input(_ingested_with_other_columns),
+        r"other.duckdb: not a database written by `ngsim ingest` \(table tracks lacks"
+        r" column\(s\) segment, location, vehicle_id,",
     ),
     Fault("output is the input", ("ingest", "build"), _output_is_input, r"is (the input|not a)"),
     Fault(
