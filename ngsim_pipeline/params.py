@@ -246,6 +246,11 @@ def params_problems(params: BuildParams) -> list[str]:
         size = getattr(p, name)
         if size >= 1 and size != int(size):
             problems.append(f"{name} must be a fraction below 1 or a whole count, got {size}")
+    if 0 < p.val_size < 1 and 0 < p.test_size < 1 and p.val_size + p.test_size >= 1:
+        problems.append(
+            f"val_size + test_size must be below 1 as fractions, to leave training samples;"
+            f" got {p.val_size:g} + {p.test_size:g}"
+        )
     if p.lc_local_y_min_ft > p.lc_local_y_max_ft:
         problems.append("lc_local_y_min_ft must be <= lc_local_y_max_ft")
     if not 0 < p.cslstm_train_upto <= p.cslstm_val_upto <= 1:

@@ -455,6 +455,13 @@ FAULTS: tuple[Fault, ...] = (
         r"invalid parameter: val_size must be a finite number, got inf",
     ),
     Fault(
+        "val and test fractions leave no training samples",
+        ("build",),
+        _params("--val-size", "0.9999", "--test-size", "0.9999"),
+        r"invalid parameter: val_size \+ test_size must be below 1 as fractions, to leave"
+        r" training samples; got 0.9999 \+ 0.9999",
+    ),
+    Fault(
         "val_size=nan",
         ("build",),
         _params("--set", "val_size=nan"),
