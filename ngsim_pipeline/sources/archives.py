@@ -261,15 +261,42 @@ def _walk(folder: Path, seen: set[tuple[int, int]]) -> Iterator[Path]:
             raise InputError(str(path), "not a regular file or folder (a pipe, socket or device)")
 
 
+def _given_before(path: Path, shown: str, seen: dict[tuple[int, int], str]) -> str | None:
+    """Where this file (or a link to it) was given before, else None (and it is now seen)."""
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise _unreadable(shown, exc) from None
+    key = (info.st_dev, info.st_ino)
+    if key in seen:
+        return seen[key]
+    seen[key] = shown
+    return None
+
+
 def expand(
     inputs: Sequence[str | Path], scratch: Path, limits: ZipLimits | None = None
 ) -> list[Candidate]:
     """Every file named by ``inputs``, in order; folders sorted by path, archives by member.
 
     Zip members are extracted to ``scratch`` under ``limits`` (default: ``ZipLimits.from_env``).
+    A file given twice (itself, through a link, or inside a folder given too) is read once:
+    the second time it is a skipped candidate that says so.
     """
     extractor = _Scratch(scratch, limits if limits is not None else ZipLimits.from_env())
     out: list[Candidate] = []
+    seen: dict[tuple[int, int], str] = {}
+
+    def add(file: Path, name: str, folders: tuple[str, ...], in_folder: bool, shown: str) -> None:
+        first = _given_before(file, shown, seen)
+        if first is not None:
+            why = f"the same file as {first}, given twice: read once"
+            out.append(Candidate(name, file, folders, in_folder, shown, skip=why))
+        elif _is_zip(file, shown):
+            _expand_zip(file, name, folders, extractor, out, shown)
+        else:
+            out.append(Candidate(name, file, folders, in_folder, shown))
+
     for given in inputs:
         path = Path(given)
         if not path.exists():
@@ -279,16 +306,9 @@ def expand(
             root = path.stat()
             for file in _walk(path, {(root.st_dev, root.st_ino)}):
                 rel = file.relative_to(path).as_posix()
-                name = f"{base}/{rel}"
-                folders = _parents(file)
-                if _is_zip(file, str(file)):
-                    _expand_zip(file, name, folders, extractor, out, str(file))
-                else:
-                    out.append(Candidate(name, file, folders, True, str(file)))
+                add(file, f"{base}/{rel}", _parents(file), True, str(file))
         elif not path.is_file():
             raise InputError(str(given), "not a regular file or folder (a pipe, socket or device)")
-        elif _is_zip(path, str(given)):
-            _expand_zip(path, path.name, _parents(path), extractor, out, str(given))
         else:
-            out.append(Candidate(path.name, path, _parents(path), False, str(given)))
+            add(path, path.name, _parents(path), False, str(given))
     return out
