@@ -127,6 +127,7 @@ def insert(
         else:
             _insert_csv(con, path, shape, params)
     except duckdb.Error as exc:
+        _raise_mixed_endings(path, name, shape)  # DuckDB's parser names no line for it
         message = _first_line(str(exc)).replace(f": {path}", "").replace(str(path), name)
         raise InputError(name, f"could not be read: {message}") from None
     try:
@@ -144,6 +145,23 @@ def insert(
             raise InputError(name, f"damaged gzip data ({damage})") from None
         raise
     return added
+
+
+def _raise_mixed_endings(path: Path, name: str, shape: Shape) -> None:
+    """Name the first line that ends otherwise (LF, CRLF) than the line before it."""
+    before = None
+    for number, raw in enumerate(_lines(path, shape), start=1):
+        if not raw.endswith(b"\n"):  # the last line, without a line break
+            return
+        ending = "CRLF" if raw.endswith(b"\r\n") else "LF"
+        if before is not None and ending != before:
+            raise InputError(
+                name,
+                f"the line ends with {ending}, the lines before it with {before}: one file"
+                " mixes line endings; convert it to one (e.g. with dos2unix)",
+                line=number,
+            )
+        before = ending
 
 
 def gzip_damage(path: Path) -> str | None:

@@ -190,6 +190,14 @@ def _encrypted_member(tmp: Path) -> Path:
     return path
 
 
+def _mixed_line_endings(tmp: Path) -> Path:
+    """The header and four rows end with CRLF, the rest with LF (a file pasted together)."""
+    lines = [OLD_HEADER, *(csv_line(r) for r in make_rows(3, 4))]
+    path = tmp / f"{STEM}.csv"
+    path.write_bytes("".join(t + ("\r\n" if i < 5 else "\n") for i, t in enumerate(lines)).encode())
+    return path
+
+
 def _vehicle_id_zero(tmp: Path) -> Path:
     rows = make_rows(2, 3)
     rows[2]["vehicle_id"] = 0  # data row 3: line 4 after the header
@@ -371,6 +379,11 @@ FAULTS: tuple[Fault, ...] = (
         "encrypted zip member",
         _encrypted_member,
         rf"CA.zip:{STEM}.txt: the member is encrypted",
+    ),
+    _input_fault(
+        "mixed line endings",
+        _mixed_line_endings,
+        rf"{STEM}.csv, line 6: the line ends with LF, the lines before it with CRLF",
     ),
     _input_fault(
         "vehicle id 0",
