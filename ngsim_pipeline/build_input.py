@@ -12,6 +12,7 @@ import duckdb
 from ngsim_pipeline.errors import NgsimError, first_line
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.progress import ProgressCallback
+from ngsim_pipeline.sources.ingested import check_ingested
 from ngsim_pipeline.sources.integrity import RUNS
 
 _DUCKDB_MAGIC = b"DUCK"
@@ -49,12 +50,7 @@ def _copy_ingested(
         ) from None
     try:
         tables = {row[0] for row in source.execute("show tables").fetchall()}
-        missing = {"tracks", "ingest_report"} - tables
-        if missing:
-            raise NgsimError(
-                f"{db_path}: not a database written by `ngsim ingest`"
-                f" (missing tables: {', '.join(sorted(missing))})"
-            )
+        check_ingested(source, db_path, tables)  # tables, columns and rows, in one line
         _check_ingest_settings(source, db_path, params)
         # id_runs is absent from databases of older versions
         data = {

@@ -34,6 +34,9 @@ def _shaped(candidates: list[Candidate], skipped: list[str]) -> list[tuple[Candi
     """Each candidate with its shape; a file inside a container that is not NGSIM is skipped."""
     shaped: list[tuple[Candidate, Shape]] = []
     for cand in candidates:
+        if cand.skip is not None:  # a zip member told from its first bytes, not extracted
+            skipped.append(f"{cand.name} ({cand.skip})")
+            continue
         try:
             shape = detect(cand.path, cand.shown)
         except NotNgsim as exc:

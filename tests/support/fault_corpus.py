@@ -163,6 +163,41 @@ def _utf16(tmp: Path) -> Path:
     return path
 
 
+def _utf32(tmp: Path) -> Path:
+    path = tmp / f"{STEM}.txt"
+    path.write_bytes("".join(txt_line(r) + "\n" for r in make_rows(2, 3)).encode("utf-32-le"))
+    return path
+
+
+def _zip_bomb(tmp: Path) -> Path:
+    """One NGSIM line repeated: 11 MB that deflate to about 11 kB (a thousand-fold)."""
+    line = (txt_line(make_rows(1, 1)[0]) + "\n").encode()
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(f"us-101/{STEM}.txt", line * 100_000)
+    return path
+
+
+def _encrypted_member(tmp: Path) -> Path:
+    """A member flagged as encrypted (zipfile cannot write one; the flag is what is read)."""
+    path = tmp / "US-101-LosAngeles-CA.zip"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr(f"{STEM}.txt", "".join(txt_line(r) + "\n" for r in make_rows(2, 3)))
+    data = bytearray(path.read_bytes())
+    for magic, flag_at in ((b"PK\x03\x04", 6), (b"PK\x01\x02", 8)):
+        data[data.find(magic) + flag_at] |= 0x1
+    path.write_bytes(bytes(data))
+    return path
+
+
+def _mixed_line_endings(tmp: Path) -> Path:
+    """The header and four rows end with CRLF, the rest with LF (a file pasted together)."""
+    lines = [OLD_HEADER, *(csv_line(r) for r in make_rows(3, 4))]
+    path = tmp / f"{STEM}.csv"
+    path.write_bytes("".join(t + ("\r\n" if i < 5 else "\n") for i, t in enumerate(lines)).encode())
+    return path
+
+
 def _vehicle_id_zero(tmp: Path) -> Path:
     rows = make_rows(2, 3)
     rows[2]["vehicle_id"] = 0  # data row 3: line 4 after the header
@@ -193,6 +228,27 @@ def _checksum_failing_duckdb(goods: Goods, tmp: Path) -> Path:
     path = tmp / "damaged.duckdb"
     path.write_bytes(bytes(data))
     return path
+
+
+def _duckdb_edited(goods: Goods, tmp: Path, name: str, *statements: str) -> Path:
+    """A copy of the good database with ``statements`` run on it."""
+    import duckdb
+
+    path = Path(shutil.copy(goods.db, tmp / name))
+    with duckdb.connect(str(path)) as con:
+        for statement in statements:
+            con.execute(statement)
+    return path
+
+
+def _ingested_without_rows(goods: Goods, tmp: Path) -> Path:
+    return _duckdb_edited(goods, tmp, "empty.duckdb", "delete from tracks", "delete from id_runs")
+
+
+def _ingested_with_other_columns(goods: Goods, tmp: Path) -> Path:
+    return _duckdb_edited(
+        goods, tmp, "other.duckdb", "create or replace table tracks as select 1 as a"
+    )
 
 
 # ---------- faults of each command
@@ -313,6 +369,22 @@ FAULTS: tuple[Fault, ...] = (
     ),
     _input_fault("empty zip", _empty_zip, r"CA.zip: the zip archive is empty"),
     _input_fault("utf-16", _utf16, rf"{STEM}.csv: the file is UTF-16 text.*re-save it as UTF-8"),
+    _input_fault("utf-32", _utf32, rf"{STEM}.txt: the file is UTF-32 text.*re-save it as UTF-8"),
+    _input_fault(
+        "zip bomb",
+        _zip_bomb,
+        rf"CA.zip:us-101/{STEM}.txt: expands [\d,]+-fold .* over the limit of 100-fold",
+    ),
+    _input_fault(
+        "encrypted zip member",
+        _encrypted_member,
+        rf"CA.zip:{STEM}.txt: the member is encrypted",
+    ),
+    _input_fault(
+        "mixed line endings",
+        _mixed_line_endings,
+        rf"{STEM}.csv, line 6: the line ends with LF, the lines before it with CRLF",
+    ),
     _input_fault(
         "vehicle id 0",
         _vehicle_id_zero,
@@ -334,6 +406,19 @@ FAULTS: tuple[Fault, ...] = (
         ("build",),
         _db_input(_checksum_failing_duckdb),
         r"damaged.duckdb: (cannot open as a|damaged) DuckDB database: .*checksum",
+    ),
+    Fault(
+        "ingested database without rows",
+        ("build",),
+        _db_input(_ingested_without_rows),
+        r"empty.duckdb: the ingested database holds no rows \(table tracks is empty\)",
+    ),
+    Fault(
+        "database whose tracks has other columns",
+        ("build",),
+        _db_input(_ingested_with_other_columns),
+        r"other.duckdb: not a database written by `ngsim ingest` \(table tracks lacks"
+        r" column\(s\) segment, location, vehicle_id,",
     ),
     Fault("output is the input", ("ingest", "build"), _output_is_input, r"is (the input|not a)"),
     Fault(
@@ -381,6 +466,13 @@ FAULTS: tuple[Fault, ...] = (
         ("build",),
         _params("--val-size", "inf"),
         r"invalid parameter: val_size must be a finite number, got inf",
+    ),
+    Fault(
+        "val and test fractions leave no training samples",
+        ("build",),
+        _params("--val-size", "0.9999", "--test-size", "0.9999"),
+        r"invalid parameter: val_size \+ test_size must be below 1 as fractions, to leave"
+        r" training samples; got 0.9999 \+ 0.9999",
     ),
     Fault(
         "val_size=nan",
