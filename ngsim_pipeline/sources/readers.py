@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import gzip
 import zlib
-from collections.abc import Iterator
 from pathlib import Path
 
 import duckdb
@@ -20,6 +19,7 @@ import duckdb
 from ngsim_pipeline.columns import COLUMNS, INTEGER_COLUMNS
 from ngsim_pipeline.errors import InputError
 from ngsim_pipeline.sources.detect import NON_NEGATIVE, TEXT_FIELDS, Shape
+from ngsim_pipeline.sources.lines import line_at_byte, physical_line, raise_mixed_endings
 from ngsim_pipeline.sources.segments import LOCATIONS
 
 RAW = "_ingest_rows"
@@ -127,7 +127,7 @@ def insert(
         else:
             _insert_csv(con, path, shape, params)
     except duckdb.Error as exc:
-        _raise_mixed_endings(path, name, shape)  # DuckDB's parser names no line for it
+        raise_mixed_endings(path, name, shape)  # DuckDB's parser names no line for it
         message = _first_line(str(exc)).replace(f": {path}", "").replace(str(path), name)
         raise InputError(name, f"could not be read: {message}") from None
     try:
@@ -139,29 +139,13 @@ def insert(
                 name, "no data rows" + (" after the header" if shape.kind != "txt" else "")
             )
         _raise_bad(con, path, name, shape, before)
+        _raise_shared_times(con, path, name, shape, before)
     except InputError:
         # DuckDB's gzip reader does not check the data: a damaged stream reads as bad rows.
         if shape.compression == "gzip" and (damage := gzip_damage(path)) is not None:
             raise InputError(name, f"damaged gzip data ({damage})") from None
         raise
     return added
-
-
-def _raise_mixed_endings(path: Path, name: str, shape: Shape) -> None:
-    """Name the first line that ends otherwise (LF, CRLF) than the line before it."""
-    before = None
-    for number, raw in enumerate(_lines(path, shape), start=1):
-        if not raw.endswith(b"\n"):  # the last line, without a line break
-            return
-        ending = "CRLF" if raw.endswith(b"\r\n") else "LF"
-        if before is not None and ending != before:
-            raise InputError(
-                name,
-                f"the line ends with {ending}, the lines before it with {before}: one file"
-                " mixes line endings; convert it to one (e.g. with dos2unix)",
-                line=number,
-            )
-        before = ending
 
 
 def gzip_damage(path: Path) -> str | None:
@@ -218,6 +202,15 @@ def _raise_rejected(con: duckdb.DuckDBPyConnection, path: Path, name: str, shape
     raise InputError(name, f"{error_type.lower()}: {_first_line(message or '')}", line=int(line))
 
 
+def _field_text(shape: Shape, text: str, canon: str) -> str:
+    """The text of column ``canon`` in one line (or CSV record) of the file."""
+    if shape.kind == "txt":
+        fields, at = text.split(), COLUMNS.index(canon)
+    else:
+        fields, at = next(csv.reader([text]), []), shape.mapping.index(canon)
+    return fields[at] if at < len(fields) else ""
+
+
 def _checks(shape: Shape) -> list[tuple[str, str, str]]:
     """(column, problem kind, condition on the staged DOUBLEs that flags a bad row), in order."""
     out: list[tuple[str, str, str]] = []
@@ -268,13 +261,7 @@ def _raise_bad(
             f"expected {TEXT_FIELDS} whitespace-separated fields, found {n}{hint}",
             line=line_no,
         )
-    if shape.kind == "txt":
-        fields = text.split()
-        value = fields[COLUMNS.index(col)] if col else ""
-    else:
-        fields = next(csv.reader([text]), [])
-        idx = shape.mapping.index(col)
-        value = fields[idx] if idx < len(fields) else ""
+    value = _field_text(shape, text, col) if col else ""
     column = _display_column(shape, col)
     problems = {
         "missing": f"expected a number, got {value!r}"
@@ -292,78 +279,49 @@ def _raise_bad(
     raise InputError(name, problems[kind], line=line_no, column=column)
 
 
-def _lines(path: Path, shape: Shape) -> Iterator[bytes]:
-    opener = gzip.open if shape.compression == "gzip" else open
-    with opener(path, "rb") as fh:
-        yield from fh
+def _raise_shared_times(
+    con: duckdb.DuckDBPyConnection, path: Path, name: str, shape: Shape, lo: int
+) -> None:
+    """Refuse a file whose frames share Global_Time values: printed with too few digits.
 
-
-def line_at_byte(path: Path, shape: Shape, offset: int) -> int:
-    """1-based number of the physical line that starts at byte ``offset`` (decompressed)."""
-    ended = 0  # lines that end at or before the offset (DuckDB may point just past a start)
-    read = 0
-    for raw in _lines(path, shape):
-        read += len(raw)
-        if read > offset:
-            break
-        ended += 1
-    return ended + 1
-
-
-def _csv_record(path: Path, shape: Shape, index: int) -> tuple[int, str, bool]:
-    """Like ``physical_line`` for a CSV, whose quoted fields may hold line breaks."""
-    numbered = (
-        (n, raw.decode("utf-8", errors="replace"))
-        for n, raw in enumerate(_lines(path, shape), start=1)
-    )
-    consumed: list[tuple[int, str]] = []
-
-    def feed() -> Iterator[str]:
-        for number, text in numbered:
-            consumed.append((number, text))
-            yield text
-
-    reader = csv.reader(feed())
-    seen = -2  # the header is record -1
-    found: tuple[int, str] | None = None
-    for record in reader:
-        lines, consumed[:] = list(consumed), []
-        if not record:  # an empty line: the reader skips it too
-            continue
-        if found is not None:
-            return (*found, False)
-        seen += 1
-        if seen == index:
-            text = "".join(t for _, t in lines).removeprefix("\ufeff").rstrip("\r\n")
-            found = (lines[0][0], text)
-    if found is None:  # cannot happen unless the file changed while being read
-        return (0, "", True)
-    return (*found, True)
-
-
-def physical_line(path: Path, shape: Shape, index: int) -> tuple[int, str, bool]:
-    """1-based line number and text of data row ``index`` (0-based), and whether it is last.
-
-    Mirrors what the readers skip: the header line, and blank lines. A CSV row is a
-    record, which starts on the line returned and may span several.
+    A recording's time is its start plus 100 ms per frame: its frames and times pair off one
+    to one, and ``global_time - 100 * frame_id`` takes one value per recording. A Global_Time
+    printed like ``1.118847E+12`` gives a stretch of frames one time, and so nearly every
+    frame its own "start". (Two recordings of a combined CSV may overlap in time: fewer
+    times than frames alone is no fault.)
     """
-    if shape.kind != "txt":
-        return _csv_record(path, shape, index)
-    seen = -1
-    found: tuple[int, str] | None = None
-    for number, raw in enumerate(_lines(path, shape), start=1):
-        if found is not None:
-            if raw.strip():
-                return (*found, False)
-            continue
-        if shape.kind != "txt" and number == 1:
-            continue
-        if not raw.strip():
-            continue
-        seen += 1
-        if seen == index:
-            text = raw.decode("utf-8", errors="replace").removeprefix("\ufeff")
-            found = (number, text.rstrip("\r\n"))
-    if found is None:  # cannot happen unless the file changed while being read
-        return (0, "", True)
-    return (*found, True)
+    ((frames, times, starts),) = con.execute(
+        f"select count(distinct frame_id), count(distinct global_time),"
+        f" count(distinct global_time - 100 * frame_id) from {RAW} where rowid >= $lo",
+        {"lo": lo},
+    ).fetchall()
+    if times >= frames or 2 * starts <= frames:
+        return
+    ((rowid, time, first_frame, frame),) = con.execute(
+        f"""
+        with firsts as (
+            select global_time, frame_id, min(rowid) as first_row from {RAW}
+            where rowid >= $lo group by all
+        ),
+        ranked as (
+            select *,
+                first(frame_id) over (partition by global_time order by first_row) as earlier,
+                row_number() over (partition by global_time order by first_row) as nth
+            from firsts
+        )
+        select first_row, global_time, earlier, frame_id from ranked
+        where nth = 2 order by first_row limit 1
+        """,
+        {"lo": lo},
+    ).fetchall()
+    line_no, text, _ = physical_line(path, shape, rowid - lo)
+    column = _display_column(shape, "global_time")
+    value = _field_text(shape, text, "global_time")
+    raise InputError(
+        name,
+        f"frames {first_frame} and {frame} share the time {time} ({value!r}): Global_Time was"
+        f" printed with too few digits ({times:,} distinct times for {frames:,} frames);"
+        " expected whole milliseconds, 100 apart per frame",
+        line=line_no,
+        column=column,
+    )

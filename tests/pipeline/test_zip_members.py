@@ -40,7 +40,7 @@ def test_a_member_that_is_no_ngsim_file_is_skipped_without_being_extracted(tmp_p
     assert found[f"us-101/{STEM}.txt"].skip is None
     assert _files_under(scratch) == [f"0-{STEM}.txt"]  # only the NGSIM member was written
     # and ingest lists the skipped members with their reason, as it did when it extracted them
-    result = ingest([archive], tmp_path / "t.duckdb", progress=False)
+    result = ingest([archive], tmp_path / "t.duckdb")
     assert "US-101-LosAngeles-CA.zip:aerial/photo.jpg (binary file)" in result.skipped
 
 

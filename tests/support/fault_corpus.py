@@ -198,6 +198,14 @@ def _mixed_line_endings(tmp: Path) -> Path:
     return path
 
 
+def _global_time_with_7_digits(tmp: Path) -> Path:
+    """Global_Time as a spreadsheet prints it, 1.118847E+12: frames 100 ms apart share it."""
+    rows = [{**r, "global_time": f"{r['global_time']:.6E}"} for r in make_rows(3, 20)]
+    path = tmp / f"{STEM}.csv"
+    path.write_text(OLD_HEADER + "\n" + "".join(csv_line(r) + "\n" for r in rows))
+    return path
+
+
 def _vehicle_id_zero(tmp: Path) -> Path:
     rows = make_rows(2, 3)
     rows[2]["vehicle_id"] = 0  # data row 3: line 4 after the header
@@ -384,6 +392,12 @@ FAULTS: tuple[Fault, ...] = (
         "mixed line endings",
         _mixed_line_endings,
         rf"{STEM}.csv, line 6: the line ends with LF, the lines before it with CRLF",
+    ),
+    _input_fault(
+        "Global_Time with 7 significant digits",
+        _global_time_with_7_digits,
+        rf"{STEM}.csv, line 3, column Global_Time: frames 10 and 11 share the time"
+        r" 1118847000000 \('1.118847E\+12'\): Global_Time was printed with too few digits",
     ),
     _input_fault(
         "vehicle id 0",
