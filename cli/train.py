@@ -17,22 +17,31 @@ def main(
     data: Annotated[Path, typer.Argument(help="A build folder written by `ngsim build`.")],
     out: Annotated[Path, typer.Option("--out", help="Run folder; resumed when it has last.pt.")],
     model: Annotated[
-        str, typer.Option(help="gr (two channels), g (interaction) or r (dynamics).")
+        str,
+        typer.Option(
+            help="gr (two channels), g (interaction) or r (dynamics); on a cslstm build also "
+            "cslstm-m, cslstm or vlstm (the CS-LSTM paper's)."
+        ),
     ] = "gr",
-    epochs: Annotated[int, typer.Option(help="Total epochs (the paper's 50).")] = 50,
-    batch_size: Annotated[int, typer.Option(help="Samples per step (the released code: 16).")] = 32,
+    epochs: Annotated[
+        int | None, typer.Option(help="Total epochs (default: the recipe's, else the paper's 50).")
+    ] = None,
+    batch_size: Annotated[
+        int | None, typer.Option(help="Samples per step (default: the recipe's, else 32).")
+    ] = None,
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
     seed: Annotated[int, typer.Option(help="Seeds weights and shuffling.")] = 0,
     lr: Annotated[
         float | None, typer.Option(help="Adam's (peak) learning rate (default: the recipe's).")
     ] = None,
     recipe: Annotated[
-        str,
+        str | None,
         typer.Option(
             help="default (standardised, offset from constant velocity, one-cycle lr: "
-            "measured best) or paper (Adam 1e-3 on raw feet, SPEC §6)."
+            "measured best), paper (Adam 1e-3 on raw feet, SPEC §6) or released (the CS-LSTM "
+            "release: 5 of 8 epochs MSE then NLL, batch 128; CS-LSTM's default)."
         ),
-    ] = "default",
+    ] = None,
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,
     task: Annotated[
         str | None, typer.Option(help="stp or mtp; checked against the build (default: its own).")
@@ -55,7 +64,7 @@ def main(
             device=device,
             seed=seed,
             lr=lr,
-            recipe=recipe.lower(),
+            recipe=None if recipe is None else recipe.lower(),
             threads=threads,
             console=console,
             task=task,

@@ -7,6 +7,7 @@ batches, the networks and the baseline (:class:`model.task.Task`); the metric is
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ import torch
 
 from model.device import resolve_device
 from model.errors import ModelError
-from model.metrics import HORIZONS_S, horizon_steps
+from model.metrics import HORIZONS_S, ade_fde_m, horizon_steps
 from model.recipe import STATS_FILE, Standardisation, recipe_of_config, wrap
 from model.registry import task_of_build, task_of_config
 from model.results import LABELS, Evaluation, ModelResult, choose_split, label_of, predict
@@ -43,6 +44,19 @@ def load_run(run: StrPath, device: torch.device | None = None) -> tuple[torch.nn
     return net.to(device or "cpu"), {**config, "best_epoch": int(state["epoch"])}
 
 
+def build_identity(run: Path, config: dict[str, Any]) -> tuple[str, ...]:
+    """What names the build a run was trained on: runs of one table must share it.
+
+    The run's ``build_digest`` (manifest parameters and shard hashes) when it records one;
+    otherwise the build's recorded path and the sha256 of its ``manifest.json``.
+    """
+    digest = config.get("build_digest")
+    if digest:
+        return ("digest", json.dumps(digest, sort_keys=True))
+    path = config.get("data_absolute") or str(build_of(run, config))
+    return ("path", str(path), str(config.get("data_manifest_sha256", "")))
+
+
 def _finished_config(run: Path) -> dict[str, Any]:
     """The ``config.json`` of a run folder that has a ``best.pt`` (a ModelError otherwise)."""
     if not (run / "config.json").is_file() or not (run / "best.pt").is_file():
@@ -58,6 +72,7 @@ def evaluate(
     device: str = "cpu",
     baseline: bool = True,
     threads: int = 1,
+    keep_mixture: bool = False,
 ) -> Evaluation:
     """The task's table of each run (best epoch) and of its baseline on one build.
 
@@ -69,8 +84,12 @@ def evaluate(
         device: ``cpu`` or ``cuda``.
         baseline: Add the baseline's row (constant velocity).
         threads: CPU threads for torch (0: torch's default).
+        keep_mixture: Keep each distribution model's predicted distributions (for
+            :mod:`model.predictions`), not only its NLLs.
     """
-    return evaluate_with_data(runs, data_dir, split, batch_size, device, baseline, threads)[0]
+    return evaluate_with_data(
+        runs, data_dir, split, batch_size, device, baseline, threads, keep_mixture
+    )[0]
 
 
 def evaluate_with_data(
@@ -81,20 +100,25 @@ def evaluate_with_data(
     device: str = "cpu",
     baseline: bool = True,
     threads: int = 1,
+    keep_mixture: bool = False,
 ) -> tuple[Evaluation, TaskData, Task]:
     """:func:`evaluate`, also returning the loaded build and its task (for the plots)."""
     dev = resolve_device(device)
     configs = [(Path(r), _finished_config(Path(r))) for r in runs]
+    identities: dict[tuple[str, ...], Path] = {}
+    for path, cfg in configs:
+        identities.setdefault(build_identity(path, cfg), path)
+    if len(identities) > 1:
+        first, other = list(identities.values())[:2]
+        raise ModelError(
+            f"{first} and {other} were trained on different builds "
+            f"({build_of(first, read_config(first))} and {build_of(other, read_config(other))}, "
+            "or the same folder rebuilt); one table compares runs of one build"
+        )
     if data_dir is None:
-        builds = sorted({str(build_of(path, cfg)) for path, cfg in configs})
-        if not builds:
+        if not configs:
             raise ModelError("give at least one run folder or --data DIR")
-        if len(builds) > 1:
-            raise ModelError(
-                f"the runs were trained on different builds ({', '.join(builds)}); "
-                "pick one with --data DIR"
-            )
-        data_dir = builds[0]
+        data_dir = str(build_of(*configs[0]))
     task = task_of_build(data_dir)
     for path, cfg in configs:
         if cfg["task"] != task.name:
@@ -114,7 +138,13 @@ def evaluate_with_data(
     index = data.split_index(split)
     loader = task.batches(data, index, batch_size or task.eval_batch_size)
     models: list[tuple[str, str, str | None, int | None, Any]] = [
-        (label_of(cfg["model"]), cfg["model"], str(path), cfg["best_epoch"], net)
+        (
+            task.labels.get(cfg["model"], label_of(cfg["model"])),
+            cfg["model"],
+            str(path),
+            cfg["best_epoch"],
+            net,
+        )
         for path, net, cfg in loaded
     ]
     if baseline:
@@ -122,11 +152,22 @@ def evaluate_with_data(
     results = []
     for label, kind, run, epoch, net in models:
         with cpu_threads(threads):
-            p = predict(task, net, loader, dev)
+            p = predict(task, net, loader, dev, keep_mixture=keep_mixture)
         rmse = p.rmse_m()[steps]
+        ade, fde = ade_fde_m(p.pred, p.fut, p.mask, steps)
         results.append(
             ModelResult(
-                label, kind, run, epoch, [float(v) for v in rmse], p.displacement_m(steps), p
+                label,
+                kind,
+                run,
+                epoch,
+                [float(v) for v in rmse],
+                p.displacement_m(steps),
+                p,
+                ade_m=ade,
+                fde_m=fde,
+                nll_released=_at(p.nll_released, steps),
+                nll_normal_m=_at(p.nll_normal_m, steps),
             )
         )
     evaluation = Evaluation(
@@ -139,3 +180,8 @@ def evaluate_with_data(
         results,
     )
     return evaluation, data, task
+
+
+def _at(per_step: torch.Tensor | None, steps: list[int]) -> list[float] | None:
+    """The per-step figures at the horizon steps (None stays None)."""
+    return None if per_step is None else [float(per_step[k]) for k in steps]

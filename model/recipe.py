@@ -2,6 +2,8 @@ r"""Training recipes: the paper's (SPEC §6) and the measured default, for every
 
 A recipe decides how a task's network is trained, not what it is: the layers stay the
 paper's. ``paper`` is Adam at 1e-3 on raw feet with the task's loss (the released code).
+``released`` is the CS-LSTM release's schedule: ``paper`` with 5 of its 8 epochs on the
+task's pre-training loss (the mean squared error before the likelihood), batch 128.
 ``default`` is what trained best when measured (README, "Training recipes"):
 
 - **standardised** inputs and outputs: history points enter as
@@ -46,13 +48,16 @@ class Recipe:
     """How a network is trained (recorded as ``recipe`` in ``config.json``).
 
     Attributes:
-        name: ``default`` or ``paper``.
+        name: ``default``, ``paper`` or ``released`` (the CS-LSTM release's schedule).
         lr: Adam's learning rate (the peak of the schedule).
         standardise: Inputs and outputs in units of the training split's statistics.
         offset_baseline: The network predicts the offset from the task's baseline.
         schedule: ``constant`` or ``onecycle``.
         loss: ``task`` (the task's own, the released code's weighted MSE in ft) or
             ``standardised`` (MSE in the units of the output scale).
+        pretrain_share: The first ``int(epochs * pretrain_share)`` epochs train on the
+            task's :meth:`~model.task.Task.pretrain_loss` (CS-LSTM: 5 of 8, MSE before NLL).
+        epochs, batch_size: The recipe's own, used when the caller gives none.
     """
 
     name: str
@@ -61,6 +66,13 @@ class Recipe:
     offset_baseline: bool
     schedule: str
     loss: str
+    pretrain_share: float = 0.0
+    epochs: int | None = None
+    batch_size: int | None = None
+
+    def pretrain_epochs(self, epochs: int) -> int:
+        """How many of ``epochs`` train on the task's pre-training loss."""
+        return int(epochs * self.pretrain_share)
 
     @property
     def wraps(self) -> bool:
@@ -79,6 +91,18 @@ RECIPES: dict[str, Recipe] = {
     ),
     "paper": Recipe(
         "paper", lr=1e-3, standardise=False, offset_baseline=False, schedule="constant", loss="task"
+    ),
+    # the CS-LSTM release's train.py: 5 epochs of MSE, then 3 of NLL, batch 128
+    "released": Recipe(
+        "released",
+        lr=1e-3,
+        standardise=False,
+        offset_baseline=False,
+        schedule="constant",
+        loss="task",
+        pretrain_share=5 / 8,
+        epochs=8,
+        batch_size=128,
     ),
 }
 DEFAULT_RECIPE = "default"
@@ -275,11 +299,16 @@ def wrap(
 
 
 def recipe_loss(
-    recipe: Recipe, task: Task, net: torch.nn.Module, output: Tensor, batch: Any
+    recipe: Recipe,
+    task: Task,
+    net: torch.nn.Module,
+    output: Tensor,
+    batch: Any,
+    pretraining: bool = False,
 ) -> Tensor:
     """The recipe's training loss of a batch: the task's, or the MSE in standardised units."""
     if recipe.loss == "task" or not isinstance(net, RecipeNetwork):
-        return task.loss(output, batch)
+        return task.pretrain_loss(output, batch) if pretraining else task.loss(output, batch)
     d2 = ((task.positions(output) - batch.y) / net.output_scale).square().sum(-1)
     if batch.y_mask is not None:
         return d2[batch.y_mask].mean()

@@ -10,7 +10,14 @@ import torch
 from torch import Tensor
 
 from model.errors import ModelError
-from model.metrics import FT_TO_M, RmseAccumulator
+from model.metrics import (
+    FT_TO_M,
+    Mixture,
+    RmseAccumulator,
+    StepMeanAccumulator,
+    nll_normal_m,
+    nll_released,
+)
 from model.task import BatchLoader, Task, TaskData
 
 #: How the tables and the plots name each model.
@@ -29,7 +36,9 @@ class Predictions:
     Shapes: ``pred``, ``fut`` :math:`(M, T_f, 2)`; ``mask`` :math:`(M, T_f)` or :obj:`None`
     (every step present); ``rows`` :math:`(M,)` each target's sample (row number in the
     build); ``slot`` :math:`(M,)` its place in the sample (0 in STP, 1-8 in MTP).
-    ``loss`` is the task's loss over these targets.
+    ``loss`` is the task's loss over these targets. A model that predicts a distribution
+    has per-step NLLs :math:`(T_f,)` (``nll_released``, ``nll_normal_m``: the two of
+    :mod:`model.metrics`) and, when asked for, the distribution itself (``mixture``).
     """
 
     pred: Tensor
@@ -38,6 +47,9 @@ class Predictions:
     slot: Tensor
     mask: Tensor | None = None
     loss: float = float("nan")
+    nll_released: Tensor | None = None
+    nll_normal_m: Tensor | None = None
+    mixture: Mixture | None = None
 
     @property
     def num_targets(self) -> int:
@@ -60,16 +72,36 @@ class Predictions:
 
 @torch.no_grad()
 def predict(
-    task: Task, net: torch.nn.Module, loader: BatchLoader, device: torch.device
+    task: Task,
+    net: torch.nn.Module,
+    loader: BatchLoader,
+    device: torch.device,
+    keep_mixture: bool = False,
 ) -> Predictions:
-    """Run ``net`` over every batch of ``loader`` (in evaluation mode) and gather the targets."""
+    """Run ``net`` over every batch of ``loader`` (in evaluation mode) and gather the targets.
+
+    NLLs are summed batch by batch; the distributions are kept only with ``keep_mixture``
+    (they are 6 modes x 125 numbers per target for CS-LSTM(M)).
+    """
     was_training = net.training
     net.eval()
     preds, futs, masks, rows, slots = [], [], [], [], []
+    mixtures: list[Mixture] = []
+    nlls: tuple[StepMeanAccumulator, StepMeanAccumulator] | None = None
     loss_sum, weight = 0.0, 0
     for batch in loader:
         batch = batch.to(device)
         output = task.forward(net, batch)
+        mix = task.distribution(output)
+        if mix is not None:
+            if nlls is None:
+                steps = batch.y.shape[1]
+                nlls = (StepMeanAccumulator(steps), StepMeanAccumulator(steps))
+            fut, mix64 = batch.y.double(), mix.double()
+            nlls[0].update(nll_released(mix64, fut), batch.y_mask)
+            nlls[1].update(nll_normal_m(mix64, fut), batch.y_mask)
+            if keep_mixture:
+                mixtures.append(mix.cpu())
         w = task.weight(batch)
         loss_sum += float(task.loss(output, batch).double()) * w
         weight += w
@@ -83,6 +115,7 @@ def predict(
         empty, none = torch.empty(0, 0, 2), torch.empty(0, dtype=torch.long)
         return Predictions(empty, empty, none, none)
     mask = None if all(m is None for m in masks) else torch.cat(masks)
+    mixture = Mixture.cat(mixtures) if mixtures else None
     return Predictions(
         torch.cat(preds),
         torch.cat(futs),
@@ -90,6 +123,9 @@ def predict(
         torch.cat(slots),
         mask,
         loss_sum / max(weight, 1),
+        None if nlls is None else nlls[0].compute(),
+        None if nlls is None else nlls[1].compute(),
+        mixture,
     )
 
 
@@ -98,7 +134,9 @@ class ModelResult:
     r"""One row of a table.
 
     ``displacement_m`` is the per-target displacement :math:`(M, H)` at the ``H`` horizons,
-    for box plots; ``rmse_m`` the RMSE at each horizon.
+    for box plots; ``rmse_m`` the RMSE at each horizon; ``ade_m``, ``fde_m`` the average and
+    final displacement up to each; ``nll_released``, ``nll_normal_m`` the two NLLs of
+    :mod:`model.metrics` at each (:obj:`None` for a model without a distribution).
     """
 
     label: str
@@ -108,6 +146,35 @@ class ModelResult:
     rmse_m: list[float]
     displacement_m: Tensor = field(repr=False)
     predictions: Predictions = field(repr=False)
+    ade_m: list[float] | None = None
+    fde_m: list[float] | None = None
+    nll_released: list[float] | None = None
+    nll_normal_m: list[float] | None = None
+
+    def metrics(self) -> dict[str, list[float] | None]:
+        """Every per-horizon figure of the row, by its JSON key."""
+        return {
+            "rmse_m": self.rmse_m,
+            "ade_m": self.ade_m,
+            "fde_m": self.fde_m,
+            "nll_released": self.nll_released,
+            "nll_normal_m": self.nll_normal_m,
+        }
+
+
+#: The table's sections: JSON key -> what the table calls it.
+METRIC_TITLES = {
+    "rmse_m": "RMSE (m)",
+    "ade_m": "ADE (m)",
+    "fde_m": "FDE (m)",
+    "nll_released": "NLL released",
+    "nll_normal_m": "NLL normal (m)",
+}
+#: What the two NLLs are, under a table that has them.
+NLL_NOTE = (
+    "NLL released: the released evaluation's Q - log(sX sY ohr) in ft, not a density; "
+    "NLL normal (m): the bivariate normal's negative log density per m², nats"
+)
 
 
 @dataclass(frozen=True)
@@ -138,8 +205,14 @@ class Evaluation:
                     "model": r.model,
                     "run": r.run,
                     "epoch": r.epoch,
-                    "rmse_m": {
-                        f"{h}s": round(v, 4) for h, v in zip(self.horizons_s, r.rmse_m, strict=True)
+                    **{
+                        key: None
+                        if values is None
+                        else {
+                            f"{h}s": round(v, 4)
+                            for h, v in zip(self.horizons_s, values, strict=True)
+                        }
+                        for key, values in r.metrics().items()
                     },
                 }
                 for r in self.results
@@ -164,25 +237,47 @@ class Evaluation:
             over = f"{self.num_samples:,} samples"
         else:
             over = f"{self.num_targets:,} targets of {self.num_samples:,} samples"
-        return f"{task}RMSE (m) on {self.split} ({over}) of {self.data}"
+        what = "RMSE (m)" if len(self.sections()) == 1 else "errors"
+        return f"{task}{what} on {self.split} ({over}) of {self.data}"
+
+    def sections(self) -> list[str]:
+        """The metrics some row has (RMSE always), in table order."""
+        return [
+            key
+            for key in METRIC_TITLES
+            if key == "rmse_m" or any(r.metrics()[key] is not None for r in self.results)
+        ]
 
     def to_rich(self) -> Any:
         """The table as a ``rich.table.Table``."""
         from rich.table import Table
 
-        table = Table(title=self.title(), title_justify="left")
+        sections = self.sections()
+        note = NLL_NOTE if "nll_released" in sections else None
+        table = Table(title=self.title(), title_justify="left", caption=note)
+        if len(sections) > 1:
+            table.add_column("metric")
         table.add_column("model")
         table.add_column("run")
         for h in self.horizons_s:
             table.add_column(f"{h} s", justify="right")
         names = [Path(r.run).name for r in self.results if r.run is not None]
         short = len(set(names)) == len(names)  # folder names alone when they tell runs apart
-        for r in self.results:
-            if r.run is None:
-                run = "-"
-            else:
-                run = f"{Path(r.run).name if short else r.run} (epoch {r.epoch})"
-            table.add_row(r.label, run, *(f"{v:.2f}" for v in r.rmse_m))
+        for n, key in enumerate(sections):
+            if n:
+                table.add_section()
+            for k, r in enumerate(self.results):
+                if r.run is None:
+                    run = "-"
+                else:
+                    run = f"{Path(r.run).name if short else r.run} (epoch {r.epoch})"
+                values = r.metrics()[key]
+                if values is None:
+                    cells = ["-"] * len(self.horizons_s)
+                else:
+                    cells = [f"{v:.2f}" for v in values]
+                head = [METRIC_TITLES[key] if k == 0 else ""] if len(sections) > 1 else []
+                table.add_row(*head, r.label, run, *cells)
         return table
 
 

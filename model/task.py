@@ -29,7 +29,7 @@ from torch import Tensor
 
 from model.baseline import ConstantVelocity
 from model.errors import ModelError
-from model.metrics import weighted_mse
+from model.metrics import Mixture, weighted_mse
 
 if TYPE_CHECKING:
     from model.results import Evaluation
@@ -130,6 +130,8 @@ class Task(ABC):
     #: Options a recipe that offsets from the baseline sets (:mod:`model.recipe`): the
     #: baseline's extrapolation already holds what they would add.
     offset_options: ClassVar[Mapping[str, Any]] = {}
+    #: How the tables name a model of this task (beside the core's GR, G, R, CV).
+    labels: ClassVar[Mapping[str, str]] = {}
 
     # ------------------------------------------------------------------------- data
     @abstractmethod
@@ -158,6 +160,10 @@ class Task(ABC):
     ) -> torch.nn.Module:
         """A fresh network for model name ``model`` (one of :attr:`models`)."""
 
+    def recipe_for(self, model: str) -> str | None:
+        """The recipe ``model`` trains with when none is given (None: the core's default)."""
+        return None
+
     def baseline(self, data: TaskData) -> torch.nn.Module:
         """The reference model of the tables (``cv``): constant velocity by default."""
         return ConstantVelocity(data.history_step_s, data.future_step_s, data.future_points)
@@ -178,6 +184,18 @@ class Task(ABC):
     def loss(self, output: Tensor, batch: Any) -> Tensor:
         """The training loss of a batch: a mean over its :meth:`weight` units."""
         return weighted_mse(output, batch.y)
+
+    def pretrain_loss(self, output: Any, batch: Any) -> Tensor:
+        """The loss of a recipe's pre-training epochs (the task's :meth:`loss` by default)."""
+        return self.loss(output, batch)
+
+    def distribution(self, output: Any) -> Mixture | None:
+        """The predicted distribution of an output, or :obj:`None` for point predictions."""
+        return None
+
+    def sample_keys(self, data: TaskData, rows: Tensor) -> dict[str, Any]:
+        """Columns naming each sample at build ``rows`` (what a predictions file keys on)."""
+        raise ModelError(f"the {self.name} task does not name its samples for a predictions file")
 
     def weight(self, batch: Any) -> int:
         """How many units :meth:`loss` averages over (the targets by default)."""

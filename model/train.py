@@ -106,8 +106,8 @@ def train(
     data_dir: StrPath,
     out: StrPath,
     model: str = "gr",
-    epochs: int = 50,
-    batch_size: int = 32,
+    epochs: int | None = None,
+    batch_size: int | None = None,
     device: str = "cpu",
     seed: int = 0,
     lr: float | None = None,
@@ -116,7 +116,7 @@ def train(
     console: Any = None,
     task: str | None = None,
     options: Mapping[str, Any] | None = None,
-    recipe: str | Recipe = DEFAULT_RECIPE,
+    recipe: str | Recipe | None = None,
 ) -> TrainResult:
     """Train ``model`` on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
@@ -124,8 +124,9 @@ def train(
         data_dir: A build folder (``ngsim build`` output); its manifest names the task.
         out: The run folder; resumed from its ``last.pt`` when present.
         model: A model of the task (``gr``, ``g`` or ``r`` for STP and MTP, SPEC §6).
-        epochs: Total epochs (the paper's 50); raise it to continue a finished run.
-        batch_size: Samples per optimiser step.
+        epochs: Total epochs (default: the recipe's, else the paper's 50); raise it to
+            continue a finished run.
+        batch_size: Samples per optimiser step (default: the recipe's, else 32).
         device: ``cpu`` or ``cuda``.
         seed: Seeds the weights and the shuffling; same seed on the CPU, same numbers.
         lr: Adam's (peak) learning rate; by default the recipe's (``paper``: 0.001).
@@ -139,7 +140,8 @@ def train(
             ``residual``), recorded in ``config.json``.
         recipe: ``default`` (standardised, offset from constant velocity, one-cycle
             learning rate: what trained best, :mod:`model.recipe`) or ``paper`` (Adam at
-            1e-3 on raw feet, SPEC §6).
+            1e-3 on raw feet, SPEC §6); by default the task's choice for ``model``
+            (:meth:`model.task.Task.recipe_for`), else ``default``.
     """
     data_dir = Path(data_dir)
     leaf = task_of_build(data_dir)
@@ -147,11 +149,13 @@ def train(
         raise ModelError(f"--task {task}: {data_dir} is a {leaf.name} build")
     if model not in leaf.models:
         raise ModelError(f"--model {model!r}: expected one of {', '.join(leaf.models)}")
+    how = get_recipe(recipe if recipe is not None else leaf.recipe_for(model) or DEFAULT_RECIPE)
+    epochs = epochs if epochs is not None else how.epochs or 50
+    batch_size = batch_size if batch_size is not None else how.batch_size or 32
     if epochs < 1:
         raise ModelError(f"--epochs must be at least 1, got {epochs}")
     if batch_size < 1:
         raise ModelError(f"--batch-size must be at least 1, got {batch_size}")
-    how = get_recipe(recipe)
     lr = how.lr if lr is None else lr
     if lr <= 0:
         raise ModelError(f"--lr must be positive, got {lr}")
@@ -252,6 +256,7 @@ def train(
         try:
             for epoch in range(start + 1, epochs + 1):
                 train_loader.generator = epoch_generator(seed, epoch)
+                pretraining = epoch <= how.pretrain_epochs(epochs)
                 net.train()
                 # the loss is a mean over the task's weight units (targets), so is the epoch's
                 loss_sum, weight, seen, targets_seen, data_s = 0.0, 0, 0, 0, 0.0
@@ -267,7 +272,8 @@ def train(
                         batch = next(batches).to(dev, non_blocking=True)
                         data_s += time.perf_counter() - t_data
                         optimizer.zero_grad(set_to_none=True)
-                        loss = recipe_loss(how, leaf, net, leaf.forward(net, batch), batch)
+                        output = leaf.forward(net, batch)
+                        loss = recipe_loss(how, leaf, net, output, batch, pretraining)
                         loss.backward()
                         if grad_clip > 0:
                             torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)

@@ -1,10 +1,11 @@
-"""The CS-LSTM protocol as a :class:`model.task.Task`: star graphs from the 13 x 3 grid,
-25 future points at 5 Hz, the loss and the metric over the steps present (``op_mask``)."""
+"""The CS-LSTM protocol as a :class:`model.task.Task`: star graphs from the 13 x 3 grid for
+GR, G and R, the protocol's own tensors for CS-LSTM(M), CS-LSTM and V-LSTM, 25 future
+points at 5 Hz, the losses and the metrics over the steps present (``op_mask``)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -12,11 +13,12 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from model.cslstm.batch import ProtocolBatch
 from model.cslstm.data import SPLITS, CslstmSplit
-from model.cslstm.graph import MaskedStarBatch, star_batch
 from model.cslstm.scenes import plot_cslstm_scenes
-from model.metrics import LOSS_WEIGHTS
+from model.metrics import LOSS_WEIGHTS, Mixture, masked_step_mean, nll_released
 from model.networks import CHANNELS, GNNRNN
+from model.networks.cslstm import CSLSTM_MODELS, CslstmOutput, HighwayNet
 from model.results import Evaluation
 from model.shards import read_manifest, step_seconds
 from model.task import Task
@@ -72,21 +74,22 @@ class CslstmLoader:
     def __len__(self) -> int:
         return (int(self.index.numel()) + self.batch_size - 1) // self.batch_size
 
-    def __iter__(self) -> Iterator[MaskedStarBatch]:
+    def __iter__(self) -> Iterator[ProtocolBatch]:
         index = self.index
         if self.shuffle:
             index = index[torch.randperm(index.numel(), generator=self.generator)]
         for start in range(0, int(index.numel()), self.batch_size):
             rows = index[start : start + self.batch_size]
             split, local = self.data.locate(rows.numpy())
-            yield star_batch(self.data.splits[split].batch(local), rows)
+            yield ProtocolBatch(self.data.splits[split].batch(local), rows)
 
 
 class CslstmTask(Task):
     """The CS-LSTM benchmark protocol: one target per kept row, its grid neighbours."""
 
     name = "cslstm"
-    models = CHANNELS
+    models = (*CHANNELS, *CSLSTM_MODELS)
+    labels = {"cslstm-m": "CS-LSTM(M)", "cslstm": "CS-LSTM", "vlstm": "V-LSTM"}
     plot_prefix = "cslstm-"
     eval_batch_size = 1024
 
@@ -112,15 +115,76 @@ class CslstmTask(Task):
     def network(
         self, model: str, future_points: int, options: Mapping[str, Any]
     ) -> torch.nn.Module:
-        """The GNN-RNN with channels `model` (`gr`, `g` or `r`), 25 points at 5 Hz."""
+        """The GNN-RNN with channels `model` (`gr`, `g` or `r`), or a CS-LSTM variant."""
+        if model in CSLSTM_MODELS:
+            return HighwayNet(model, future_points=future_points)
         return GNNRNN(model, future_points=future_points)  # type: ignore[arg-type]
 
-    def loss(self, output: Tensor, batch: MaskedStarBatch) -> Tensor:
-        """The released code's weighted MSE over the future steps present (op_mask)."""
-        d2 = (output - batch.y).square()
-        per_step = LOSS_WEIGHTS[0] * d2[..., 0] + LOSS_WEIGHTS[1] * d2[..., 1]
-        mask = batch.y_mask.to(per_step.dtype)
-        return (per_step * mask).sum() / mask.sum().clamp(min=1.0)
+    def recipe_for(self, model: str) -> str | None:
+        """CS-LSTM and V-LSTM train with the release's schedule unless told otherwise."""
+        return "released" if model in CSLSTM_MODELS else None
+
+    def forward(self, net: torch.nn.Module, batch: ProtocolBatch) -> Any:
+        """CS-LSTM variants read the protocol's tensors; the other networks the star graph."""
+        inner = getattr(net, "net", None)
+        if isinstance(net, HighwayNet):
+            return net(batch.hist, batch.nbrs, batch.cells, batch.lat_enc, batch.lon_enc)
+        if isinstance(inner, HighwayNet):
+            return _recipe_forward(net, inner, batch)
+        return net(batch.x, batch.edge_index, batch.target_index)
+
+    def loss(self, output: Any, batch: ProtocolBatch) -> Tensor:
+        """The release's losses over the future steps present (op_mask).
+
+        A point prediction: the GNN-RNN release's weighted MSE. A distribution: the NLL
+        (``L`` of ``docs/cslstm-model.md`` §4, mixed over the modes in evaluation), plus
+        the two manoeuvre cross-entropies in training.
+        """
+        if not isinstance(output, CslstmOutput):
+            d2 = (output - batch.y).square()
+            per_step = LOSS_WEIGHTS[0] * d2[..., 0] + LOSS_WEIGHTS[1] * d2[..., 1]
+            return masked_step_mean(per_step, batch.y_mask)
+        mix = self.distribution(output)
+        loss = masked_step_mean(nll_released(mix, batch.y), batch.y_mask)
+        if output.lat_pred is not None and output.num_modes == 1:
+            bce = torch.nn.functional.binary_cross_entropy
+            loss = loss + bce(output.lat_pred, batch.lat_enc) + bce(output.lon_pred, batch.lon_enc)
+        return loss
+
+    def pretrain_loss(self, output: Any, batch: ProtocolBatch) -> Tensor:
+        """The release's pre-training loss: the MSE of the true manoeuvre's mean (ft²)."""
+        if not isinstance(output, CslstmOutput):
+            return self.loss(output, batch)
+        mean = output.mean[:, 0]
+        if output.num_modes > 1:
+            mean = output.mean[torch.arange(mean.shape[0]), batch.true_mode()]
+        return masked_step_mean((mean - batch.y).square().sum(-1), batch.y_mask)
+
+    def positions(self, output: Any) -> Tensor:
+        """Point predictions: the scored mode's mean for a distribution."""
+        return output.positions() if isinstance(output, CslstmOutput) else output
+
+    def distribution(self, output: Any) -> Mixture | None:
+        """A CS-LSTM output as a mixture; None for point predictions."""
+        if not isinstance(output, CslstmOutput):
+            return None
+        return Mixture(
+            output.mean,
+            output.inv_sigma,
+            output.rho,
+            output.log_mode_weights(),
+            output.scored_mode(),
+        )
+
+    def sample_keys(self, data: CslstmData, rows: Tensor) -> dict[str, Any]:
+        """``ds_id``, ``vehicle_id`` and ``frame`` of the rows (all of one split)."""
+        split, local = data.locate(rows.numpy())
+        part = data.splits[split]
+        return {
+            "ds_id": part.ds_id[local],
+            "vehicle_id": part.vehicle_id[local],
+            "frame": part.frame[local],
+        }
 
     def draw_scenes(
         self, data: CslstmData, evaluation: Evaluation, num_scenes: int, path: Path
@@ -134,3 +198,19 @@ class CslstmTask(Task):
             predictions[r.label] = [r.predictions.pred[where[int(row)]] for row in picks]
         split, local = data.locate(picks.numpy())
         return plot_cslstm_scenes(data.splits[split].batch(local), predictions, path)
+
+
+def _recipe_forward(net: Any, inner: HighwayNet, batch: ProtocolBatch) -> CslstmOutput:
+    """A CS-LSTM variant inside :class:`model.recipe.RecipeNetwork`, done by hand.
+
+    The wrapper calls its network on one tensor of points; CS-LSTM reads the protocol's
+    tensors, so the standardisation and the baseline's offset are applied here: inputs as
+    ``(p - mu) / sigma``, means scaled and offset, inverse sigmas divided by the scale.
+    """
+    mu, sd, scale = net.input_mean, net.input_std, net.output_scale
+    hist, nbrs = (batch.hist - mu) / sd, (batch.nbrs - mu) / sd
+    out = inner(hist, nbrs, batch.cells, batch.lat_enc, batch.lon_enc)
+    mean = out.mean * scale
+    if net.baseline is not None:
+        mean = mean + net.baseline(batch.x, batch.edge_index, batch.target_index)[:, None]
+    return replace(out, mean=mean, inv_sigma=out.inv_sigma / scale)
