@@ -32,11 +32,20 @@ def _cell(values: list[float]) -> str:
     return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"
 
 
+def _name(row: dict) -> str:
+    """The row's label, with its recipe when it is not this project's default."""
+    if row["run"] is None:
+        return row["label"]
+    config = json.loads((Path(row["run"]) / "config.json").read_text(encoding="utf-8"))
+    recipe = config.get("recipe", "paper")
+    return row["label"] if recipe == "default" else f"{row['label']}, {recipe} recipe"
+
+
 def tables(evaluation: dict) -> str:
     """The markdown of every metric's table."""
     by_label: dict[str, list[dict]] = {}
     for row in evaluation["results"]:
-        by_label.setdefault(row["label"], []).append(row)
+        by_label.setdefault(_name(row), []).append(row)
     out = [
         f"{evaluation['num_samples']:,} samples of the {evaluation['split']} split of "
         f"{Path(evaluation['data']).name}",

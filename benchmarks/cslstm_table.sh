@@ -5,16 +5,19 @@
 #
 #   benchmarks/cslstm_table.sh [OUT]        (default OUT: bench-out/cslstm-table)
 #
+# Every model trains with this project's recipe (`--recipe default`: standardised, offset
+# from constant velocity, one-cycle; the CS-LSTM variants on their likelihood), and
+# CS-LSTM(M) once more with the release's schedule (`--recipe released`).
 # Sizes (environment): MINUTES per recording (default 0.2: 29,000 training samples), EPOCHS
-# of every model (default 4: the released schedule's share, 2 of MSE then 2 of NLL for the
-# CS-LSTM variants; 8 is the release's own), SEEDS of CS-LSTM(M) and GR (default "0 1 2"),
-# JOBS at once (default 2). docs/cslstm-experiment.md says why these sizes. Each run's log
-# is in OUT/logs/; a run folder already trained is resumed (so finished), not retrained.
+# of every run (default 3; the released schedule keeps its share: 1 of MSE, 2 of NLL), SEEDS
+# of CS-LSTM(M) and GR (default "0 1 2"), JOBS at once (default 2). docs/cslstm-experiment.md
+# says why these sizes. Each run's log is in OUT/logs/; a finished run folder is resumed
+# (so left as it is), not retrained.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-bench-out/cslstm-table}
 MINUTES=${MINUTES:-0.2}
-EPOCHS=${EPOCHS:-4}
+EPOCHS=${EPOCHS:-3}
 SEEDS=${SEEDS:-"0 1 2"}
 JOBS=${JOBS:-2}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
@@ -33,23 +36,28 @@ done
 [ -f "$OUT/build/manifest.json" ] || ngsim build "$OUT/raw" --preset cslstm --out "$OUT/build" --quiet
 echo "build: $(( $(date +%s) - start )) s"
 
-# model:seed pairs, longest first so the two slots finish together
-pairs=""
-for seed in $SEEDS; do pairs="$pairs cslstm-m:$seed"; done
-pairs="$pairs cslstm:0 vlstm:0"
-for seed in $SEEDS; do pairs="$pairs gr:$seed"; done
-pairs="$pairs g:0 r:0"
+# model/seed/recipe: one seed of every model first (a whole table early), then the other
+# seeds of CS-LSTM(M) and GR, then CS-LSTM(M) on the release's own schedule
+pairs="cslstm-m/0/default gr/0/default cslstm/0/default vlstm/0/default g/0/default r/0/default"
+for seed in $SEEDS; do
+    [ "$seed" = 0 ] || pairs="$pairs cslstm-m/$seed/default gr/$seed/default"
+done
+pairs="$pairs cslstm-m/0/released"
+name_of() { local IFS=/; set -- $1; echo "$1-$3-s$2"; }
+
+# shellcheck disable=SC2016
 echo $pairs | tr ' ' '\n' | xargs -P "$JOBS" -I{} sh -c '
-    model=${1%%:*}; seed=${1#*:}
-    run="$2/runs/$model-s$seed"
+    model=$(echo "$1" | cut -d/ -f1); seed=$(echo "$1" | cut -d/ -f2)
+    recipe=$(echo "$1" | cut -d/ -f3); name="$model-$recipe-s$seed"
     t0=$(date +%s)
-    ngsim train "$2/build" --out "$run" --model "$model" --seed "$seed" --epochs "$3" \
-        --threads 1 > "$2/logs/$model-s$seed.log" 2>&1
-    echo "$model seed $seed: $(( $(date +%s) - t0 )) s"
+    ngsim train "$2/build" --out "$2/runs/$name" --model "$model" --seed "$seed" \
+        --recipe "$recipe" --epochs "$3" --threads 1 > "$2/logs/$name.log" 2>&1
+    echo "$name: $(( $(date +%s) - t0 )) s"
 ' _ {} "$OUT" "$EPOCHS"
 echo "training: $(( $(date +%s) - start )) s since the start"
 
-runs=$(for p in $pairs; do echo "$OUT/runs/${p%%:*}-s${p#*:}"; done)
+runs=""
+for p in $pairs; do runs="$runs $OUT/runs/$(name_of "$p")"; done
 # shellcheck disable=SC2086
 ngsim evaluate $runs --split test --json > "$OUT/table.json"
 # shellcheck disable=SC2086

@@ -53,7 +53,8 @@ def build_identity(run: Path, config: dict[str, Any]) -> tuple[str, ...]:
     digest = config.get("build_digest")
     if digest:
         return ("digest", json.dumps(digest, sort_keys=True))
-    path = config.get("data_absolute") or str(build_of(run, config))
+    # the recorded path, not the folder found now: a run's identity never depends on the disk
+    path = config.get("data_absolute") or str((run / config.get("data", "")).resolve())
     return ("path", str(path), str(config.get("data_manifest_sha256", "")))
 
 

@@ -306,9 +306,16 @@ def recipe_loss(
     batch: Any,
     pretraining: bool = False,
 ) -> Tensor:
-    """The recipe's training loss of a batch: the task's, or the MSE in standardised units."""
+    """The recipe's training loss of a batch: the task's, or the MSE in standardised units.
+
+    A network that predicts a distribution trains on the task's likelihood outside the
+    pre-training epochs even when standardised: a likelihood in ft and one in standardised
+    units differ by a constant (the log of the scales), so their gradients are the same.
+    """
     if recipe.loss == "task" or not isinstance(net, RecipeNetwork):
         return task.pretrain_loss(output, batch) if pretraining else task.loss(output, batch)
+    if not pretraining and task.distribution(output) is not None:
+        return task.loss(output, batch)
     d2 = ((task.positions(output) - batch.y) / net.output_scale).square().sum(-1)
     if batch.y_mask is not None:
         return d2[batch.y_mask].mean()
