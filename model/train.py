@@ -243,7 +243,8 @@ def train(
     if config["train_targets"] != config["train_samples"]:
         targets = f" ({config['train_targets']:,} targets)"
     say(
-        f"training {'' if leaf.name == 'stp' else leaf.name.upper() + ' '}{model.upper()} "
+        f"training {'' if leaf.name == 'stp' else leaf.name.upper() + ' '}"
+        f"{leaf.labels.get(model, model.upper())} "
         f"({config['parameters']:,} parameters) on {config['train_samples']:,} samples"
         f"{targets}, validating on {config['val_samples']:,}; batch {batch_size}, {dev}, "
         f"recipe {how.name} (lr {lr:g}{', one-cycle' if schedule else ''})"

@@ -18,7 +18,7 @@ from cli.main import app
 from model.cslstm.task import CslstmTask
 from model.errors import ModelError
 from model.evaluate import evaluate
-from model.recipe import RECIPES, recipe_loss
+from model.recipe import RECIPES, recipe_loss, training_statistics, wrap
 from model.train import train
 from ngsim_pipeline.build import build
 from ngsim_pipeline.params import CSLSTM_PRESET
@@ -71,6 +71,24 @@ def test_pretraining_is_the_masked_mse_of_the_true_manoeuvre(tiny: Path) -> None
     torch.testing.assert_close(mse, by_hand)
     nll = recipe_loss(released, task, net, out, batch, pretraining=False)
     assert float(nll.detach()) != pytest.approx(float(mse.detach()))
+
+
+def test_a_standardised_recipe_trains_a_distribution_on_its_likelihood(tiny: Path) -> None:
+    task = CslstmTask()
+    data = task.load(tiny)
+    index = data.split_index("train")[:64]
+    batch = next(iter(task.batches(data, index, 64)))
+    stats = training_statistics(task, data, index, offset_baseline=True)
+    torch.manual_seed(0)
+    net = wrap(RECIPES["default"], task, task.network("cslstm-m", 25, {}), stats).train()
+    out = task.forward(net, batch)
+    # the means are the baseline's extrapolation plus the scaled network output
+    assert torch.isfinite(out.mean).all() and out.mean.shape == (64, 1, 25, 2)
+    loss = recipe_loss(RECIPES["default"], task, net, out, batch)
+    torch.testing.assert_close(loss, task.loss(out, batch))
+    mse = recipe_loss(RECIPES["default"], task, net, out, batch, pretraining=True)
+    by_hand = ((out.mean[:, 0] - batch.y) / net.output_scale).square().sum(-1)[batch.y_mask]
+    torch.testing.assert_close(mse, by_hand.mean())
 
 
 def test_one_table_with_both_nlls_and_null_for_point_models(runs: dict[str, Path]) -> None:
