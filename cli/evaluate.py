@@ -30,13 +30,30 @@ def main(
             "--other-build", help="Evaluate on a build other than the one the runs recorded."
         ),
     ] = False,
+    predictions: Annotated[
+        Path | None,
+        typer.Option(
+            help="Write the one run's prediction of every scored sample to this Parquet file "
+            "(docs/predictions.md)."
+        ),
+    ] = None,
 ) -> None:
-    """RMSE in metres at 1-5 s for each run (best epoch), side by side, with the baseline."""
+    """RMSE, ADE and FDE in metres at 1-5 s (and both NLLs for a model that predicts a
+    distribution) for each run (best epoch), side by side, with the baseline.
+
+    Runs trained on different builds are refused: one table compares one split of one build.
+    """
     with user_errors():
         from model.evaluate import evaluate
 
         result = evaluate(
-            runs, data, split, device=device, other_build=other_build, note=print_note
+            runs,
+            data,
+            split,
+            device=device,
+            other_build=other_build,
+            note=print_note,
+            predictions=predictions,
         )
     if as_json:
         typer.echo(json.dumps(result.as_dict(), indent=2, sort_keys=True))

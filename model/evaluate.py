@@ -17,7 +17,7 @@ from model.build_digest import build_digest, check_build_digest
 from model.checkpoints import load_checkpoint
 from model.device import resolve_device
 from model.errors import ModelError
-from model.metrics import HORIZONS_S, horizon_steps
+from model.metrics import HORIZONS_S, ade_fde_m, horizon_steps
 from model.predict import choose_split, predict
 from model.recipe import STATS_FILE, Standardisation, recipe_of_config, wrap
 from model.registry import task_of_build, task_of_config
@@ -47,6 +47,20 @@ def load_run(run: StrPath, device: torch.device | None = None) -> tuple[torch.nn
     return net.to(device or "cpu"), {**config, "best_epoch": int(state["epoch"])}
 
 
+def build_identity(run: Path, config: dict[str, Any]) -> tuple[str, ...]:
+    """What names the build a run was trained on: runs of one table must share it.
+
+    The run's ``build_digest`` (manifest parameters and shard hashes) when it records one;
+    otherwise the build's recorded path and the sha256 of its ``manifest.json``.
+    """
+    digest = config.get("build_digest")
+    if isinstance(digest, dict) and digest.get("sha256"):
+        return ("digest", str(digest["sha256"]))
+    # the recorded path, not the folder found now: a run's identity never depends on the disk
+    path = config.get("data_absolute") or str((run / config.get("data", "")).resolve())
+    return ("path", str(path), str(config.get("data_manifest_sha256", "")))
+
+
 def _finished_config(run: Path) -> dict[str, Any]:
     """The ``config.json`` of a run folder that has a ``best.pt`` (a ModelError otherwise)."""
     if not (run / "config.json").is_file() or not (run / "best.pt").is_file():
@@ -64,6 +78,7 @@ def evaluate(
     threads: int = 1,
     other_build: bool = False,
     note: Callable[[str], None] | None = None,
+    predictions: StrPath | None = None,
 ) -> Evaluation:
     """The task's table of each run (best epoch) and of its baseline on one build.
 
@@ -78,10 +93,30 @@ def evaluate(
         other_build: Evaluate on a build other than the runs' own on purpose (a build
             whose digest differs from the one a run recorded is refused otherwise).
         note: Called once with each note on the builds (a run without a digest...).
+        predictions: Write the one run's prediction of every scored sample to this
+            Parquet file (:mod:`model.predictions`); its row of the result says where.
     """
-    return evaluate_with_data(
-        runs, data_dir, split, batch_size, device, baseline, threads, other_build, note
-    )[0]
+    if predictions is not None and len(runs) != 1:
+        raise ModelError(f"--predictions writes one run's predictions; {len(runs)} given")
+    evaluation, data, task = evaluate_with_data(
+        runs,
+        data_dir,
+        split,
+        batch_size,
+        device,
+        baseline,
+        threads,
+        other_build,
+        note,
+        keep_mixture=predictions is not None,
+    )
+    if predictions is not None:
+        from model.predictions import write_predictions
+
+        path, rows = write_predictions(evaluation, task, data, predictions)
+        if note is not None:
+            note(f"{rows:,} predictions written to {path}")
+    return evaluation
 
 
 def evaluate_with_data(
@@ -94,10 +129,25 @@ def evaluate_with_data(
     threads: int = 1,
     other_build: bool = False,
     note: Callable[[str], None] | None = None,
+    keep_mixture: bool = False,
 ) -> tuple[Evaluation, TaskData, Task]:
-    """:func:`evaluate`, also returning the loaded build and its task (for the plots)."""
+    """:func:`evaluate`, also returning the loaded build and its task (for the plots).
+
+    ``keep_mixture`` keeps each distribution model's predicted distributions (for
+    :mod:`model.predictions`), not only its NLLs.
+    """
     dev = resolve_device(device)
     configs = [(Path(r), _finished_config(Path(r))) for r in runs]
+    identities: dict[tuple[str, ...], Path] = {}
+    for path, cfg in configs:
+        identities.setdefault(build_identity(path, cfg), path)
+    if len(identities) > 1:
+        first, other = list(identities.values())[:2]
+        raise ModelError(
+            f"{first} and {other} were trained on different builds "
+            f"({build_of(first, read_config(first))} and {build_of(other, read_config(other))}, "
+            "or the same folder rebuilt); one table compares runs of one build"
+        )
     if data_dir is None:
         builds = sorted({str(build_of(path, cfg)) for path, cfg in configs})
         if not builds:
@@ -133,7 +183,13 @@ def evaluate_with_data(
     index = data.split_index(split)
     loader = task.batches(data, index, batch_size or task.eval_batch_size)
     models: list[tuple[str, str, str | None, int | None, Any]] = [
-        (label_of(cfg["model"]), cfg["model"], str(path), cfg["best_epoch"], net)
+        (
+            task.labels.get(cfg["model"], label_of(cfg["model"])),
+            cfg["model"],
+            str(path),
+            cfg["best_epoch"],
+            net,
+        )
         for path, net, cfg in loaded
     ]
     if baseline:
@@ -141,11 +197,22 @@ def evaluate_with_data(
     results = []
     for label, kind, run, epoch, net in models:
         with cpu_threads(threads):
-            p = predict(task, net, loader, dev)
+            p = predict(task, net, loader, dev, keep_mixture=keep_mixture)
         rmse = p.rmse_m()[steps]
+        ade, fde = ade_fde_m(p.pred, p.fut, p.mask, steps)
         results.append(
             ModelResult(
-                label, kind, run, epoch, [float(v) for v in rmse], p.displacement_m(steps), p
+                label,
+                kind,
+                run,
+                epoch,
+                [float(v) for v in rmse],
+                p.displacement_m(steps),
+                p,
+                ade_m=ade,
+                fde_m=fde,
+                nll_released=_at(p.nll_released, steps),
+                nll_normal_m=_at(p.nll_normal_m, steps),
             )
         )
     evaluation = Evaluation(
@@ -159,3 +226,8 @@ def evaluate_with_data(
         build_digest=digest,
     )
     return evaluation, data, task
+
+
+def _at(per_step: torch.Tensor | None, steps: list[int]) -> list[float] | None:
+    """The per-step figures at the horizon steps (None stays None)."""
+    return None if per_step is None else [float(per_step[k]) for k in steps]

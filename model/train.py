@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -76,8 +76,8 @@ class TrainOptions:
     data_dir: Path
     out: Path
     model: str = "gr"
-    epochs: int = 50
-    batch_size: int = 32
+    epochs: int | None = None  # None: the recipe's, else the paper's 50
+    batch_size: int | None = None  # None: the recipe's, else 32
     device: str = "cpu"
     seed: int = 0
     lr: float | None = None
@@ -85,7 +85,7 @@ class TrainOptions:
     threads: int = 1
     task: str | None = None
     options: Mapping[str, Any] = field(default_factory=dict)
-    recipe: str | Recipe = DEFAULT_RECIPE
+    recipe: str | Recipe | None = None  # None: the task's choice for the model, else default
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,8 @@ def train(
     data_dir: StrPath,
     out: StrPath,
     model: str = "gr",
-    epochs: int = 50,
-    batch_size: int = 32,
+    epochs: int | None = None,
+    batch_size: int | None = None,
     device: str = "cpu",
     seed: int = 0,
     lr: float | None = None,
@@ -137,7 +137,7 @@ def train(
     console: Any = None,
     task: str | None = None,
     options: Mapping[str, Any] | None = None,
-    recipe: str | Recipe = DEFAULT_RECIPE,
+    recipe: str | Recipe | None = None,
 ) -> TrainResult:
     """Train ``model`` on ``data_dir`` into the run folder ``out``, resuming it if it exists.
 
@@ -145,8 +145,9 @@ def train(
         data_dir: A build folder (``ngsim build`` output); its manifest names the task.
         out: The run folder; resumed from its ``last.pt`` when present.
         model: A model of the task (``gr``, ``g`` or ``r`` for STP and MTP, SPEC §6).
-        epochs: Total epochs (the paper's 50); raise it to continue a finished run.
-        batch_size: Samples per optimiser step.
+        epochs: Total epochs (default: the recipe's, else the paper's 50); raise it to
+            continue a finished run.
+        batch_size: Samples per optimiser step (default: the recipe's, else 32).
         device: ``cpu`` or ``cuda``.
         seed: Seeds the weights and the shuffling; same seed on the CPU, same numbers.
         lr: Adam's (peak) learning rate; by default the recipe's (``paper``: 0.001).
@@ -159,8 +160,10 @@ def train(
         options: The task's own options (:attr:`model.task.Task.options`, e.g. MTP's
             ``residual``), recorded in ``config.json``.
         recipe: ``default`` (standardised, offset from constant velocity, one-cycle
-            learning rate: what trained best, :mod:`model.recipe`) or ``paper`` (Adam at
-            1e-3 on raw feet, SPEC §6).
+            learning rate: what trained best, :mod:`model.recipe`), ``paper`` (Adam at
+            1e-3 on raw feet, SPEC §6) or ``released`` (the CS-LSTM release's schedule); by
+            default the task's choice for ``model`` (:meth:`model.task.Task.recipe_for`),
+            else ``default``.
     """
     opts = TrainOptions(
         Path(data_dir), Path(out), model=model, epochs=epochs, batch_size=batch_size,
@@ -172,6 +175,7 @@ def train(
 
 def run_training(opts: TrainOptions, console: Any = None) -> TrainResult:
     """Train as :func:`train` does, from its options; progress on ``console`` (or none)."""
+    opts = _with_recipe_defaults(opts)
     s = _prepare(opts, console)
     announce(s)
     run_started = time.perf_counter()
@@ -203,6 +207,20 @@ def run_training(opts: TrainOptions, console: Any = None) -> TrainResult:
     )
     return TrainResult(
         s.run, len(state.history), s.start, state.best_epoch, state.best_val_rmse_m, state.history
+    )
+
+
+def _with_recipe_defaults(opts: TrainOptions) -> TrainOptions:
+    """The options with the recipe, epochs and batch size a caller left out filled in."""
+    recipe = opts.recipe
+    if recipe is None:
+        recipe = task_of_build(opts.data_dir).recipe_for(opts.model) or DEFAULT_RECIPE
+    how = get_recipe(recipe)
+    return replace(
+        opts,
+        recipe=recipe,
+        epochs=opts.epochs if opts.epochs is not None else how.epochs or 50,
+        batch_size=opts.batch_size if opts.batch_size is not None else how.batch_size or 32,
     )
 
 

@@ -159,7 +159,7 @@ def announce(s: Session) -> None:
         targets = f" ({config['train_targets']:,} targets)"
     name = "" if s.leaf.name == "stp" else s.leaf.name.upper() + " "
     s.say(
-        f"training {name}{config['model'].upper()} "
+        f"training {name}{s.leaf.labels.get(config['model'], config['model'].upper())} "
         f"({config['parameters']:,} parameters) on {config['train_samples']:,} samples"
         f"{targets}, validating on {config['val_samples']:,}; batch {config['batch_size']}, "
         f"{s.device}, recipe {s.recipe.name} "
@@ -187,6 +187,7 @@ def _train_pass(s: Session, epoch: int) -> tuple[float, int, int, float]:
     """The optimiser steps of one epoch: (mean loss, samples, targets, seconds on data)."""
     leaf, net, loader = s.leaf, s.net, s.train_loader
     loader.generator = epoch_generator(s.seed, epoch)
+    pretraining = epoch <= s.recipe.pretrain_epochs(s.epochs)
     net.train()
     # the loss is a mean over the task's weight units (targets), so is the epoch's
     loss_sum, weight, seen, targets_seen, data_s = 0.0, 0, 0, 0, 0.0
@@ -201,7 +202,7 @@ def _train_pass(s: Session, epoch: int) -> tuple[float, int, int, float]:
             data_s += time.perf_counter() - t_data
             s.optimizer.zero_grad(set_to_none=True)
             output = leaf.forward(s.train_net, batch)
-            loss = recipe_loss(s.recipe, leaf, net, output, batch)
+            loss = recipe_loss(s.recipe, leaf, net, output, batch, pretraining)
             # the gradient and figures of the whole global batch, whatever the ranks
             step = distributed.backward(loss, batch, leaf, loader, s.ranks)
             if s.grad_clip > 0:
