@@ -16,10 +16,10 @@ from torch import Tensor
 from model.batching import RowLoader
 from model.cslstm.batch import ProtocolBatch
 from model.cslstm.data import SPLITS, CslstmSplit
+from model.cslstm.networks import CSLSTM_MODELS, CslstmOutput, HighwayNet
 from model.cslstm.scenes import plot_cslstm_scenes
 from model.metrics import Mixture, masked_step_mean, masked_weighted_mse, nll_released
 from model.networks import CHANNELS, GNNRNN
-from model.cslstm.networks import CSLSTM_MODELS, CslstmOutput, HighwayNet
 from model.results import Evaluation
 from model.shards import read_manifest, step_seconds
 from model.task import Task

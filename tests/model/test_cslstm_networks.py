@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
-from model.metrics import Mixture, nll_normal_m, nll_released
 from model.cslstm.networks import CSLSTM_MODELS, HighwayNet
+from model.metrics import Mixture, nll_normal_m, nll_released
 
 
 @pytest.mark.parametrize(
