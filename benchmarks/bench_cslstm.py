@@ -4,7 +4,7 @@ Synthesises the protocol's six recordings (three US-101, three I-80; 15 minutes 
 default, about 8 M rows, as per-segment CSVs, cached), then, each in a fresh process:
 a bare DuckDB `count(*)` parse of the same files, `build --preset cslstm`, the
 `cslstm-mat` export, and the native loader (model/cslstm/data.py) against the plain
-per-row port of contract §8 (tests/support/cslstm_loader_port.py) on the exported ValSet.mat.
+per-row port of docs/cslstm.md §8 (tests/support/cslstm_loader_port.py) on the exported ValSet.mat.
 Goals (issue 10): build < 60 s at a peak < 6 GB, export < 30 s, loader >= 20x the port.
 
     python benchmarks/bench_cslstm.py [--minutes 15] [--workdir bench-out/cslstm]

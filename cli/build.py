@@ -44,7 +44,7 @@ def main(
     task: Annotated[
         str | None,
         typer.Option(
-            help="stp: single-trajectory (SPEC §3); mtp: multi-trajectory (§4);"
+            help="stp: single-trajectory (docs/selection.md §3); mtp: multi-trajectory (§4);"
             " cslstm: the CS-LSTM protocol (default: the preset's task, else stp)."
         ),
     ] = None,

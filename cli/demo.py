@@ -40,7 +40,7 @@ def main(
         recording = synthesize(raw, minutes=minutes, seed=seed, fmt="txt")
         console.print(f"{recording.rows:,} rows, {recording.vehicles:,} vehicles: {recording.path}")
 
-        console.rule("2/5 ngsim build: targets, samples, shards (SPEC §2-§5)")
+        console.rule("2/5 ngsim build: targets, samples, shards (docs/selection.md §2-§5)")
         # validation: the paper's share of the samples, since a short recording has few
         params = PAPER_PRESET.replace(val_size=PAPER_PRESET.fallback_val_fraction)
         built = build([recording.path], out / "build", params=params, force=True)

@@ -34,7 +34,7 @@ def main(
         Path | None,
         typer.Option(
             help="Write the one run's prediction of every scored sample to this Parquet file "
-            "(docs/predictions.md)."
+            "(docs/output.md, the predictions file)."
         ),
     ] = None,
 ) -> None:

@@ -38,8 +38,8 @@ def main(
         str | None,
         typer.Option(
             help="default (standardised, offset from constant velocity, one-cycle lr: "
-            "measured best), paper (Adam 1e-3 on raw feet, SPEC §6) or released (the CS-LSTM "
-            "release: 5 of 8 epochs MSE then NLL, batch 128; CS-LSTM's default)."
+            "measured best), paper (Adam 1e-3 on raw feet, docs/selection.md §6) or released "
+            "(the CS-LSTM release: 5 of 8 epochs MSE then NLL, batch 128; CS-LSTM's default)."
         ),
     ] = None,
     threads: Annotated[int, typer.Option(help="CPU threads for torch (0: all).")] = 1,

@@ -1,4 +1,4 @@
-"""The GNN-RNN of Mo, Xing & Lv (ITSC 2021) over `ngsim build` shards (SPEC §5-§6).
+"""The GNN-RNN of Mo, Xing & Lv (ITSC 2021) over `ngsim build` shards (docs/selection.md §5-§6).
 
 Reads shard files only (no ``ngsim_pipeline`` import). ``import model`` does not import torch
 (so ``model.errors`` stays cheap). One core serves every task; the entry points are:

@@ -1,4 +1,4 @@
-r"""Star graphs of a batch of samples (SPEC §3, Graph), built in one vectorised step.
+r"""Star graphs of a batch of samples (docs/selection.md §3, Graph), built in one vectorised step.
 
 The core's: STP batches them from its slots, CS-LSTM from its grid (a leaf never imports
 another leaf)."""

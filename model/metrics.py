@@ -1,4 +1,4 @@
-"""The training loss and the paper's metric (SPEC §6), in plain tensor arithmetic; the
+"""The training loss and the paper's metric (docs/selection.md §6), in plain tensor arithmetic; the
 CS-LSTM protocol's NLLs of a mixture of bivariate normals (``docs/cslstm-model.md`` §4)."""
 
 from __future__ import annotations

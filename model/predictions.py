@@ -1,4 +1,6 @@
-"""A run's predictions of every scored sample as one Parquet file (``docs/predictions.md``).
+"""A run's predictions of every scored sample as one Parquet file.
+
+The columns are documented in ``docs/output.md`` ("The predictions file").
 
 One row per target, in the evaluation's order: the sample's key (the task's
 :meth:`~model.task.Task.sample_keys`), its future and which steps of it exist, and the
@@ -9,6 +11,7 @@ and renamed, so a failed write leaves nothing half-written.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -99,6 +102,7 @@ def write_predictions(
         b"model": runs[0].model.encode(),
         b"split": evaluation.split.encode(),
         b"data": evaluation.data.encode(),
+        b"build_digest": json.dumps(evaluation.build_digest, sort_keys=True).encode(),
     }
     table = table.replace_schema_metadata(meta)
     tmp = path.with_name(f".{path.name}.tmp")

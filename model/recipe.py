@@ -1,4 +1,4 @@
-r"""Training recipes: the paper's (SPEC §6) and the measured default, for every task.
+r"""Training recipes: the paper's (docs/selection.md §6) and the measured default, for every task.
 
 A recipe decides how a task's network is trained, not what it is: the layers stay the
 paper's. ``paper`` is Adam at 1e-3 on raw feet with the task's loss (the released code).

@@ -18,7 +18,7 @@ from model.typing import StrPath
 
 #: NGSIM records at 10 Hz.
 FRAMES_PER_SECOND = 10.0
-#: The shard schema version this package reads (SPEC §5).
+#: The shard schema version this package reads (docs/selection.md §5).
 SCHEMA_VERSION = 1
 #: The task of a manifest without a ``task`` key (builds made before MTP existed).
 DEFAULT_TASK = "stp"

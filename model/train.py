@@ -144,7 +144,7 @@ def train(
     Args:
         data_dir: A build folder (``ngsim build`` output); its manifest names the task.
         out: The run folder; resumed from its ``last.pt`` when present.
-        model: A model of the task (``gr``, ``g`` or ``r`` for STP and MTP, SPEC §6).
+        model: A model of the task (``gr``, ``g`` or ``r`` for STP and MTP, docs/selection.md §6).
         epochs: Total epochs (default: the recipe's, else the paper's 50); raise it to
             continue a finished run.
         batch_size: Samples per optimiser step (default: the recipe's, else 32).
@@ -161,9 +161,9 @@ def train(
             ``residual``), recorded in ``config.json``.
         recipe: ``default`` (standardised, offset from constant velocity, one-cycle
             learning rate: what trained best, :mod:`model.recipe`), ``paper`` (Adam at
-            1e-3 on raw feet, SPEC §6) or ``released`` (the CS-LSTM release's schedule); by
-            default the task's choice for ``model`` (:meth:`model.task.Task.recipe_for`),
-            else ``default``.
+            1e-3 on raw feet, docs/selection.md §6) or ``released`` (the CS-LSTM release's
+            schedule); by default the task's choice for ``model``
+            (:meth:`model.task.Task.recipe_for`), else ``default``.
     """
     opts = TrainOptions(
         Path(data_dir), Path(out), model=model, epochs=epochs, batch_size=batch_size,

@@ -1,9 +1,9 @@
-"""The canonical NGSIM columns of SPEC §1: their names, file order and types."""
+"""The canonical NGSIM columns of docs/selection.md §1: their names, file order and types."""
 
 from __future__ import annotations
 
 # The 18 columns of every NGSIM trajectory file, in the original text file's order,
-# under SPEC §1's snake_case names.
+# under docs/selection.md §1's snake_case names.
 COLUMNS: tuple[str, ...] = (
     "vehicle_id",
     "frame_id",

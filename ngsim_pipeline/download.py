@@ -37,7 +37,7 @@ from ngsim_pipeline.sources.segments import LOCATIONS
 DATASET_ID = "8ect-6jqj"
 PORTAL_URL = "https://data.transportation.gov"
 RECORD_NAME = "download.json"
-# The export's 25 columns in its own order (ngsim-facts §1c), as the API's field names.
+# The export's 25 columns in its own order (docs/data.md §1c), as the API's field names.
 FIELDS = (
     "vehicle_id", "frame_id", "total_frames", "global_time", "local_x", "local_y",
     "global_x", "global_y", "v_length", "v_width", "v_class", "v_vel", "v_acc", "lane_id",

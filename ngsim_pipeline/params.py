@@ -1,4 +1,4 @@
-"""Every rule of the SPEC as one named parameter; the defaults are the paper's preset.
+"""Every rule of docs/selection.md as one named parameter; the defaults are the paper's preset.
 
 The field names are the ``$names`` bound into ``sql/``: a test checks that every
 ``$name`` a SQL file uses is a field here, so no threshold lives anywhere else.
@@ -20,7 +20,7 @@ TASKS = tuple(_TASK_FOLDERS)
 SPLITS = ("random", "vehicle")
 _INT32_MAX = 2**31 - 1
 _COUNT_MAX = 2**53  # a sample count, exact in the DOUBLE that holds val_size
-# shared/protocols/cslstm.md §1, in ds_id order.
+# docs/cslstm.md §1, in ds_id order.
 CSLSTM_SEGMENTS = (
     "us-101/0750am-0805am",
     "us-101/0805am-0820am",
@@ -36,17 +36,17 @@ _TUPLE_FIELDS = ("combined_locations", "cslstm_segments", "cslstm_lane_cap_locat
 
 @dataclass(frozen=True)
 class BuildParams:
-    """The selection and sample rules of SPEC §2-§3 (paper preset by default)."""
+    """The selection and sample rules of docs/selection.md §2-§3 (paper preset by default)."""
 
-    # ---------- which dataset: "stp" (SPEC §2-§3), "mtp" (SPEC §4, docs/mtp.md) or
-    # "cslstm" (shared/protocols/cslstm.md)
+    # ---------- which dataset: "stp" (docs/selection.md §2-§3), "mtp" (docs/selection.md §4,
+    # docs/mtp.md) or "cslstm" (docs/cslstm.md)
     task: str = "stp"
 
-    # ---------- which recordings (SPEC §2, last paragraph)
+    # ---------- which recordings (docs/selection.md §2, last paragraph)
     # Locations built from a combined CSV; per-segment files are built whatever their site.
     combined_locations: tuple[str, ...] = ("us-101",)
 
-    # ---------- target criteria (SPEC §2)
+    # ---------- target criteria (docs/selection.md §2)
     max_lane_id: int = 6  # T1: every row has lane_id <= this (7 on-ramp, 8 off-ramp)
     required_lane_changes: int = 1  # T2: exactly this many lane changes
     min_track_length_ft: float = 1000.0  # T3: max(local_y) - min(local_y) >= this
@@ -55,19 +55,19 @@ class BuildParams:
     lateral_window_frames: int = 60  # T5: window [lc - w, lc + w)
     min_lateral_move_ft: float = 10.0  # T5: max(local_x) - min(local_x) > this
 
-    # ---------- samples (SPEC §3)
+    # ---------- samples (docs/selection.md §3)
     candidate_half_window_frames: int = 130  # candidates t in [lc - w, lc + w)
     history_frames: int = 30  # history t - 30 .. t (31 frames)
     future_frames: int = 50  # future t + 1 .. t + 50
     history_step_frames: int = 2  # 16 history points
     future_step_frames: int = 5  # 10 future points
 
-    # ---------- multi-trajectory samples (SPEC §4; the open choices in docs/mtp.md)
+    # ---------- multi-trajectory samples (docs/selection.md §4; the open choices in docs/mtp.md)
     mtp_frame_step: int = 1  # ego frames t with t % step = 0 (1: every frame)
     mtp_min_targets: int = 1  # a sample needs at least this many targets
     mtp_max_surrounding: int = 24  # surrounding vehicles kept per sample (the rest counted)
 
-    # ---------- the CS-LSTM protocol (shared/protocols/cslstm.md; task "cslstm")
+    # ---------- the CS-LSTM protocol (docs/cslstm.md; task "cslstm")
     # §1: ds_id = position in this tuple (1-based); any other segment is skipped.
     cslstm_segments: tuple[str, ...] = CSLSTM_SEGMENTS
     cslstm_lane_cap_locations: tuple[str, ...] = ("us-101",)  # §2: lane = min(lane, cap) here
@@ -83,7 +83,7 @@ class BuildParams:
     cslstm_history_rows: int = 30  # §6: kept when the frame of row 30 (0-based) <= t
     cslstm_last_frame_margin: int = 1  # §6: ... and the track's last frame > t + this
 
-    # ---------- split (SPEC §3, Split)
+    # ---------- split (docs/selection.md §3, Split)
     split: str = "random"  # "random" (paper) or "vehicle"
     val_size: float = 10000.0  # a count (>= 1) or a fraction (< 1)
     test_size: float = 0.0  # optional held-out test split, taken after validation
@@ -91,7 +91,7 @@ class BuildParams:
     # A requested count of half the samples or more falls back to the paper's share.
     fallback_val_fraction: float = 10000.0 / 63176.0
 
-    # ---------- traps of the shipped files, found at ingest (ngsim-facts §1e; README)
+    # ---------- traps of the shipped files, found at ingest (docs/data.md §1e; README)
     spreadsheet_row_limit: int = 1_048_575  # a file of exactly this many data rows was cut
     reused_id_max_gap_frames: int = 10  # an id absent longer than this (1 s) starts a new run
     split_reused_ids: bool = False  # each run of a reused id becomes a track of its own

@@ -4,7 +4,7 @@ A rows relation numbers a task's track rows 0, 1, 2, ... in (segment, vehicle_id
 order, runs of consecutive frames whole, so the k-th row before a vehicle's row at t is
 its frame t - k. A history or a future is then the rows `track_row + offsets`, and its
 values are positions minus the sample's origin, subtracted in float64 and cast to
-float32 once (SPEC §3, Frame of reference). No selection happens here.
+float32 once (docs/selection.md §3, Frame of reference). No selection happens here.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The shard contract: folders, file names, metadata, schema and writer of the task (SPEC §5).
+"""The shard contract: folders, file names, metadata, schema and writer (docs/selection.md §5).
 
 What is particular to a task (its columns, how its rows are gathered) is in its folder
 under `ngsim_pipeline/tasks/`; the Parquet sink they feed is `shard_sink.py`.
@@ -19,7 +19,7 @@ from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import BuildParams
 from ngsim_pipeline.tasks import get_task
 
-SCHEMA_VERSION = 1  # of the shard columns and the manifest (SPEC §5)
+SCHEMA_VERSION = 1  # of the shard columns and the manifest (docs/selection.md §5)
 SHARDS_DIR = "shards"  # a build's shards: BUILD/shards/part-NNNNN.parquet
 SOURCE_RATE_HZ = 10  # NGSIM rows are 0.1 s apart
 

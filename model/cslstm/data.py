@@ -1,4 +1,4 @@
-"""The CS-LSTM protocol's loader (shared/protocols/cslstm.md §8), vectorised with numpy.
+"""The CS-LSTM protocol's loader (docs/cslstm.md §8), vectorised with numpy.
 
 Reads only a build's files: ``manifest.json``, the shards (the kept rows) and the tracks
 files (the splits' tracks). For rows ``idx`` of one split, :meth:`CslstmSplit.batch`

@@ -1,4 +1,4 @@
-"""Star graphs of CS-LSTM rows: the target and its non-empty grid neighbours (protocol §8)."""
+"""Star graphs of CS-LSTM rows: the target and its non-empty grid neighbours (docs/cslstm.md §8)."""
 
 from __future__ import annotations
 

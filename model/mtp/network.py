@@ -1,4 +1,4 @@
-"""The GR network of SPEC §6 applied to every node of an MTP graph (paper §IV-B)."""
+"""The GR network of docs/selection.md §6 applied to every node of an MTP graph (paper §IV-B)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The networks of SPEC §6: one module per part, assembled in :class:`GNNRNN`."""
+"""The networks of docs/selection.md §6: one module per part, assembled in :class:`GNNRNN`."""
 
 from model.networks.future_decoder import FutureDecoder
 from model.networks.gnn_rnn import CHANNELS, GNNRNN

@@ -1,4 +1,4 @@
-"""The LSTM future decoder (SPEC §6)."""
+"""The LSTM future decoder (docs/selection.md §6)."""
 
 from __future__ import annotations
 

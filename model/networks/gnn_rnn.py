@@ -1,4 +1,4 @@
-"""The GNN-RNN of Mo, Xing & Lv (ITSC 2021) and its two ablations (SPEC §6)."""
+"""The GNN-RNN of Mo, Xing & Lv (ITSC 2021) and its two ablations (docs/selection.md §6)."""
 
 from __future__ import annotations
 

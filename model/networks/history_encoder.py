@@ -1,4 +1,4 @@
-"""The history encoder shared by all nodes (SPEC §6)."""
+"""The history encoder shared by all nodes (docs/selection.md §6)."""
 
 from __future__ import annotations
 

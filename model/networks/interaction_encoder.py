@@ -1,4 +1,4 @@
-"""The graph-attention interaction encoder (SPEC §6)."""
+"""The graph-attention interaction encoder (docs/selection.md §6)."""
 
 from __future__ import annotations
 

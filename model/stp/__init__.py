@@ -1,4 +1,4 @@
-"""Single-trajectory prediction (SPEC §3-§6): the paper's Table I task, over star graphs.
+"""Single-trajectory prediction (docs/selection.md §3-§6): the paper's Table I task.
 
 The leaf of :mod:`model.registry`'s ``stp``: :class:`model.stp.task.StpTask` reads
 ``ngsim build`` shards (:mod:`model.stp.data`), batches them as star graphs

@@ -1,4 +1,4 @@
-r"""Loading STP ``ngsim build`` shards (SPEC §5) straight into tensors.
+r"""Loading STP ``ngsim build`` shards (docs/selection.md §5) straight into tensors.
 
 Each fixed-size list column goes pyarrow -> numpy -> torch as one array: there is no
 Python object per sample. :class:`StarGraphShards` follows the shape of a PyG dataset
@@ -85,8 +85,9 @@ class ShardTensors(SplitRows):
 class StarGraphShards:
     r"""The STP samples of one ``ngsim build`` folder, as whole tensors.
 
-    A sample is a star graph (SPEC §3, Graph): nodes are the non-empty slots, target first,
-    each with its :math:`(T_h, 2)` history; the label is the target's :math:`(T_f, 2)` future.
+    A sample is a star graph (docs/selection.md §3, Graph): nodes are the non-empty slots,
+    target first, each with its :math:`(T_h, 2)` history; the label is the target's
+    :math:`(T_f, 2)` future.
 
     Args:
         root (str or Path): The build folder (``manifest.json``, ``part-NNNNN.parquet``).
@@ -209,10 +210,10 @@ class StarGraphShards:
 
 
 def _check_columns(path: Path, schema: Any, pa: Any) -> None:
-    """Raise a ModelError naming the file and column when the SPEC §5 columns are not there."""
+    """A ModelError naming the file and column where a docs/selection.md §5 column is missing."""
     for name in _REQUIRED:
         if name not in schema.names:
-            raise ModelError(f"{path}: column {name} is missing (SPEC §5)")
+            raise ModelError(f"{path}: column {name} is missing (docs/selection.md §5)")
     for name in ("slot_ids", "hist", "hist_mask", "fut", "origin", "slot_lane", "slot_size"):
         if name in schema.names and not pa.types.is_fixed_size_list(schema.field(name).type):
             raise ModelError(

@@ -27,7 +27,7 @@ class StpDataset(Dataset):
     - ``x`` :math:`(n, T_h, 2)` the slots' histories, ft, relative to the target at ``t``;
     - ``edge_index`` :math:`(2, 2n - 1)` the star graph (``0 -> 0``, ``j -> 0``, ``0 -> j``);
     - ``y`` :math:`(1, T_f, 2)` the target's future (batches to :math:`(B, T_f, 2)`);
-    - ``slot`` :math:`(n,)` each node's slot (0 the target, 1-8 SPEC §3's neighbours) and
+    - ``slot`` :math:`(n,)` each node's slot (0 the target, 1-8 the neighbours, selection §3) and
       ``vehicle_id`` :math:`(n,)` its vehicle;
     - the sample's key: ``segment`` (str), ``target_id`` and ``frame`` (:math:`(1,)` each),
       and ``row``, its row number in the build.

@@ -1,6 +1,6 @@
 """What the shipped files hide: CSVs cut at a spreadsheet's row limit, and reused vehicle ids.
 
-Two traps of the real data (``shared/reference/ngsim-facts.md`` §1e):
+Two traps of the real data (``docs/data.md`` §1e):
 
 * NGSIM's per-segment CSVs of US-101 stop at 1,048,575 data rows, a spreadsheet's row
   limit; the last vehicle in each has fewer rows than its ``Total_Frames``. The ``.txt``

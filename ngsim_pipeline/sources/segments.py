@@ -1,6 +1,6 @@
 """Segment names: from a per-segment file's name and folders, or from a combined CSV's data.
 
-A segment is one 15-minute recording, named ``<location>/<name>`` (SPEC §1, Segment).
+A segment is one 15-minute recording, named ``<location>/<name>`` (docs/selection.md §1, Segment).
 """
 
 from __future__ import annotations
@@ -179,7 +179,7 @@ def _clock_name(location: str, start_ms: int) -> str:
 
 
 def name_recordings(recordings: Iterable[Recording]) -> dict[tuple[str, int], str]:
-    """Name each ``(location, start)`` recording by clock time, or ``r1``, ``r2``... (SPEC §1)."""
+    """Name each ``(location, start)`` recording by clock time, else ``r1``, ``r2``... (§1)."""
     by_location: dict[str, list[Recording]] = {}
     for rec in recordings:
         by_location.setdefault(rec.location, []).append(rec)

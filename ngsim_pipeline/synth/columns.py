@@ -37,7 +37,7 @@ class Recording:
 
     @property
     def segment_key(self) -> str:
-        """The SPEC's segment key, e.g. ``us-101/0750am-0805am``."""
+        """The segment key (docs/selection.md §1), e.g. ``us-101/0750am-0805am``."""
         name = self.segment
         if self.location == "i-80":  # I-80 recordings are afternoon ones
             a, b = name.split("-")

@@ -1,6 +1,6 @@
 -- stg_tracks: the ingested NGSIM rows in canonical columns and types.
 -- one row per (segment, vehicle_id, frame_id); ingest already dropped duplicates
--- and resolved conflicting rows (SPEC §1).
+-- and resolved conflicting rows (docs/selection.md §1).
 -- A view: ingest already wrote these types, so a copy would only cost time and disk.
 -- materialised as: view
 -- task: stp, mtp, cslstm

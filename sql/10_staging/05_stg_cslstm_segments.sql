@@ -1,6 +1,6 @@
 -- stg_cslstm_segments: the recordings of the input and their CS-LSTM dataset id.
 -- one row per segment.
--- ds_id is the segment's position in $cslstm_segments (protocol §1: 1-3 US-101, 4-6 I-80);
+-- ds_id is the segment's position in $cslstm_segments (docs/cslstm.md §1: 1-3 US-101, 4-6 I-80);
 -- a segment not in that table, or not built (stg_segments), is skipped. skip_reason is
 -- written into the manifest and printed by `ngsim build`, so its values are kept as text.
 -- task: cslstm

@@ -1,5 +1,5 @@
 -- stg_cslstm_tracks: the rows of the protocol's recordings, by ds_id, with positions in
--- single precision (protocol §2: the script casts the table to `single`); the positions
+-- single precision (docs/cslstm.md §2: the script casts the table to `single`); the positions
 -- are int_tracks_positioned's (smoothed when the build smooths).
 -- one row per (ds_id, vehicle_id, frame).
 -- local_x, local_y are FLOAT (IEEE single, ft) from here on; lane_id is as recorded (the

@@ -2,7 +2,7 @@
 -- frame order and the contiguous run of frames it belongs to.
 -- one row per (segment, vehicle_id, frame_id).
 -- A run is a maximal stretch of consecutive frames of one vehicle: a vehicle "has
--- every frame a .. b" exactly when one run covers [a, b] (SPEC §3 history rules).
+-- every frame a .. b" exactly when one run covers [a, b] (docs/selection.md §3 history rules).
 -- A run's bounds are one group-by and a join, not a second window over every row.
 -- inspected as: view
 -- parameters: none

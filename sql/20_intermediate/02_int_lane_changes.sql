@@ -1,4 +1,4 @@
--- int_lane_changes: every lane change, as SPEC §2 defines it.
+-- int_lane_changes: every lane change, as docs/selection.md §2 defines it.
 -- one row per (segment, vehicle_id, lane_change_number).
 -- A lane change is a row whose lane_id differs from the previous row's, ordering the
 -- vehicle's rows by frame_id whatever the gap between them. Its frame (lc_frame) is

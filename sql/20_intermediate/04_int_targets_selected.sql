@@ -1,4 +1,4 @@
--- int_targets_selected: the five target criteria of SPEC §2 for every vehicle, the
+-- int_targets_selected: the five target criteria of docs/selection.md §2 for every vehicle, the
 -- first one that rejected it, and whether it is a target.
 -- one row per (segment, vehicle_id).
 -- parameters: $max_lane_id, $required_lane_changes, $min_track_length_ft,

@@ -1,4 +1,4 @@
--- int_funnel: the selection funnel of SPEC §2, as the paper reports it.
+-- int_funnel: the selection funnel of docs/selection.md §2, as the paper reports it.
 -- one row per segment: its vehicles, then how many remain after each criterion in
 -- order (t1_vehicles = after T1, ..., t5_vehicles = the targets).
 -- parameters: none

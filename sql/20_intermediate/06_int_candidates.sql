@@ -1,4 +1,4 @@
--- int_candidates: the candidate current frames of every target (SPEC §3), with the
+-- int_candidates: the candidate current frames of every target (docs/selection.md §3), with the
 -- target's own row at that frame and whether its history and future are complete.
 -- one row per (segment, target_id, frame).
 -- Candidates: t in [lc - $candidate_half_window_frames, lc + $candidate_half_window_frames)

@@ -1,4 +1,4 @@
--- int_slots: the neighbour slots 0-8 of every requested row (SPEC §3, Neighbour slots).
+-- int_slots: the neighbour slots 0-8 of every requested row (docs/selection.md §3, slots).
 -- one row per (segment, vehicle_id, frame, slot); slot_vehicle_id 0 = empty slot.
 -- 0 the vehicle itself; 1, 2 its preceding / following columns at t; 3, 4 the vehicle
 -- in lane - 1 / lane + 1 at t with the smallest abs(local_y - its local_y), ties to

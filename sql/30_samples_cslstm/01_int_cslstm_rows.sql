@@ -1,5 +1,5 @@
 -- int_cslstm_rows: every row of the protocol's recordings in single precision, with its
--- capped lane and its place in the vehicle's track (protocol §2).
+-- capped lane and its place in the vehicle's track (docs/cslstm.md §2).
 -- one row per (ds_id, vehicle_id, frame).
 -- local_x, local_y are FLOAT (stg_cslstm_tracks); lane is lane_id_raw capped at
 -- $cslstm_lane_cap in $cslstm_lane_cap_locations.

@@ -1,4 +1,4 @@
--- int_cslstm_labels: the lateral and longitudinal manoeuvre of every row (protocol §3).
+-- int_cslstm_labels: the lateral and longitudinal manoeuvre of every row (docs/cslstm.md §3).
 -- one row per (ds_id, vehicle_id, frame).
 -- lat: 3 if lane[ub] > lane[i] or lane[i] > lane[lb], else 2 if either is <, else 1, with
 --   ub = min(n - 1, i + $cslstm_lat_window_rows), lb = max(0, i - $cslstm_lat_window_rows).

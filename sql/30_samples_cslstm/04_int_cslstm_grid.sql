@@ -1,5 +1,5 @@
 -- int_cslstm_grid: the occupied cells of the 39-cell neighbour grid of every kept row
--- (protocol §4), as two lists in ascending cell order: occupied_cells (1-39) and
+-- (docs/cslstm.md §4), as two lists in ascending cell order: occupied_cells (1-39) and
 -- occupied_ids (the vehicle in each), and the grid's size n_cells; the shard mart spreads
 -- them into the n_cells cells (0 = empty), so no table holds the mostly empty grid.
 -- one row per kept (ds_id, vehicle_id, frame).

@@ -2,7 +2,7 @@
 -- one row per (segment, target_id, frame).
 -- A candidate is a sample when the target has every frame t - $history_frames .. t
 -- and t + 1 .. t + $future_frames, and every non-empty neighbour slot has every frame
--- t - $history_frames .. t (SPEC §3). The first failing rule, in that order, is its
+-- t - $history_frames .. t (docs/selection.md §3). The first failing rule, in that order, is its
 -- reject_reason: target_missing_at_t, target_history, target_future,
 -- neighbour_missing_at_t (a slot id with no row at t: an NGSIM data fault),
 -- neighbour_history.

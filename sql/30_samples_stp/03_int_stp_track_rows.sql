@@ -1,4 +1,4 @@
--- int_stp_track_rows: the rows the STP shard arrays are read from, numbered (SPEC §5).
+-- int_stp_track_rows: the rows the STP shard arrays are read from, numbered (docs/selection.md §5).
 -- one row per (segment, vehicle_id, frame) of every run of frames that holds a
 -- non-empty slot's vehicle of an STP sample at the sample's frame t; track_row = 0, 1,
 -- 2, ... in (segment, vehicle_id, frame) order.

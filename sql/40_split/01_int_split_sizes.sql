@@ -1,4 +1,4 @@
--- int_split_sizes: how many samples go to validation and test (SPEC §3, Split).
+-- int_split_sizes: how many samples go to validation and test (docs/selection.md §3, Split).
 -- one row.
 -- $val_size / $test_size below 1 are fractions of the samples (rounded half up),
 -- else counts. A validation count of half the samples or more falls back to the

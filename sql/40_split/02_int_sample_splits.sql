@@ -1,4 +1,4 @@
--- int_sample_splits: the split of every sample (SPEC §3, Split), for either task.
+-- int_sample_splits: the split of every sample (docs/selection.md §3, Split), for either task.
 -- one row per (segment, anchor_id, frame).
 -- Reproducible without a random generator:
 --   random:  validation = the n_val samples with the smallest

@@ -1,4 +1,4 @@
--- int_stp_samples: the STP samples (SPEC §3) with their split.
+-- int_stp_samples: the STP samples (docs/selection.md §3) with their split.
 -- one row per (segment, target_id, frame).
 -- task: stp
 -- parameters: none

@@ -1,4 +1,4 @@
--- int_mtp_samples: the MTP samples (SPEC §4, docs/mtp.md) with their split and counts.
+-- int_mtp_samples: the MTP samples (docs/selection.md §4, docs/mtp.md) with their split and counts.
 -- one row per (segment, ego_id, frame); ego_row the ego's row in int_mtp_track_rows,
 -- sample_row its place in shard order (int_mtp_sample_anchors).
 -- task: mtp

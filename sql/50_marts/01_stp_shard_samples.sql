@@ -1,5 +1,5 @@
 -- stp_shard_samples: the slots of every STP sample, each with the row of int_stp_track_rows
--- that its shard arrays are read from (SPEC §5).
+-- that its shard arrays are read from (docs/selection.md §5).
 -- one row per (segment, target_id, frame, slot), slots 0-8; the sample's columns
 -- (lc_frame, lc_direction, split, n_neighbours) on each of its slots.
 -- vehicle_id 0 = empty slot, with null track_row and 0 lane_id, v_length, v_width;

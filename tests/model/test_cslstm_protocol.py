@@ -126,6 +126,9 @@ def test_predictions_file_recomputes_the_evaluated_figures(
     assert result.exit_code == 0, result.output
     row = json.loads(result.stdout)["results"][0]
     table = pq.read_table(path)
+    evaluated_on = json.loads(result.stdout)["build_digest"]
+    assert evaluated_on["sha256"]
+    assert json.loads(table.schema.metadata[b"build_digest"]) == evaluated_on
     assert table.column_names == [
         "ds_id",
         "vehicle_id",

@@ -1,4 +1,4 @@
-"""Star-graph batching (SPEC §3, Graph) against PyG's own Batch of per-sample graphs."""
+"""Star-graph batching (docs/selection.md §3, Graph) against PyG's Batch of per-sample graphs."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _star_by_hand(hist: torch.Tensor, mask: torch.Tensor, fut: torch.Tensor) -> Data:
-    """One sample's graph, written out edge by edge as the SPEC words it."""
+    """One sample's graph, written out edge by edge as docs/selection.md words it."""
     slots = [s for s in range(mask.numel()) if mask[s]]
     m = len(slots) - 1
     edges = [(0, 0)] + [(j, 0) for j in range(1, m + 1)] + [(0, j) for j in range(1, m + 1)]

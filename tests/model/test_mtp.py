@@ -228,7 +228,7 @@ def test_constant_velocity_row_by_hand(data, build: Path) -> None:
 def test_network_shapes_and_residual(data) -> None:
     torch.manual_seed(0)
     net = MtpGNNRNN("gr")
-    assert sum(p.numel() for p in net.parameters()) == 88_562  # SPEC §6's GR
+    assert sum(p.numel() for p in net.parameters()) == 88_562  # docs/selection.md §6's GR
     b = next(iter(MtpLoader(data, data.split_index("train"), 8)))
     out = net(b.x, b.edge_index, b.target_index)
     assert out.shape == (b.num_targets, 10, 2)

@@ -1,4 +1,4 @@
-"""The networks of SPEC §6: sizes, reprs, shapes, and which inputs each one sees."""
+"""The networks of docs/selection.md §6: sizes, reprs, shapes, and which inputs each one sees."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Training recipes: recorded and reloaded, training-split statistics, applied at evaluation,
-and the paper's recipe training exactly as the plain loop of SPEC §6 does."""
+and the paper's recipe training exactly as the plain loop of docs/selection.md §6 does."""
 
 from __future__ import annotations
 
@@ -119,7 +119,7 @@ def test_evaluation_applies_the_saved_statistics(build: Path, default_run: Path)
 
 def test_paper_recipe_trains_as_the_plain_loop(build: Path, tmp_path: Path) -> None:
     result = train(build, tmp_path / "paper", "gr", epochs=2, batch_size=16, seed=5, recipe="paper")
-    # SPEC §6 written out: Adam 1e-3 on raw feet, the released code's loss and clipping
+    # docs/selection.md §6 written out: Adam 1e-3 on raw feet, the released code's loss and clipping
     data = StarGraphShards(build).data
     torch.manual_seed(5)
     net = GNNRNN("gr")

@@ -348,7 +348,7 @@ def test_lane_changes_are_smooth_lateral_moves(us101):
 
 
 def _funnel(rec) -> list[int]:
-    """The paper's target criteria T1-T5 (SPEC §2), computed directly with numpy."""
+    """The paper's target criteria T1-T5 (docs/selection.md §2), computed directly with numpy."""
     c = rec.columns
     vid, fr, lane, x, y = (
         c[k] for k in ("vehicle_id", "frame_id", "lane_id", "local_x", "local_y")

@@ -1,4 +1,4 @@
-"""The traps of the files as NGSIM ships them (ngsim-facts §1e): CSVs cut at a spreadsheet's
+"""The traps of the files as NGSIM ships them (docs/data.md §1e): CSVs cut at a spreadsheet's
 row limit, the zip's two twins of each segment, and vehicle ids reused inside one file."""
 
 from __future__ import annotations

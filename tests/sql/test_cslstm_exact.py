@@ -1,6 +1,6 @@
 """A `--preset cslstm` build of a synthetic US-101 + I-80 pair: shards and tracks agree
 exactly with the plain-Python reference (tests/reference/cslstm_reference.py), the `.mat`
-export holds what contract §7 says, and the native loader agrees row for row with a
+export holds what docs/cslstm.md §7 says, and the native loader agrees row for row with a
 plain port of §8 run on the exported files."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The STP shard arrays equal, bit for bit, a plain numpy computation from `tracks`.
 
 The arrays are gathered by row index (sql/50_marts/01_shard_samples.sql, stp_arrays.py);
-here each value is recomputed the way SPEC §5 says, from the build's own `tracks` and
+here each value is recomputed the way docs/selection.md §5 says, from the build's own `tracks` and
 the shard's slot ids: the slot vehicle's position at t - 30 + 2k (or the target's at
 t + 5k) minus the target's at t, subtracted in float64 and rounded to float32 once.
 Exact equality, not a tolerance: a speed change must not move a single bit.

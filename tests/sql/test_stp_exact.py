@@ -1,8 +1,8 @@
 """The DuckDB build agrees with the independent reference on synthetic recordings.
 
 A synthetic US-101 recording goes through the whole chain (file -> ingest -> sql/ ->
-shards); the reference (tests/reference, plain Python from the SPEC's text) is run on
-the build's own `tracks` and must find the same funnel, targets, lane changes,
+shards); the reference (tests/support/reference, plain Python from docs/selection.md) is
+run on the build's own `tracks` and must find the same funnel, targets, lane changes,
 candidates, sample set, slot ids, split and array values (within 1e-4 ft).
 """
 

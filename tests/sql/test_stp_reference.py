@@ -1,7 +1,7 @@
-"""Checks the plain-Python reference of SPEC §2-§3 against the hand-made cases.
+"""Checks the plain-Python reference of docs/selection.md §2-§3 against the hand-made cases.
 
-The expectations in tests/support/stp_cases.py were worked out by hand from the SPEC, so these tests
-validate the reference itself before it is used to check the SQL build.
+The expectations in tests/support/stp_cases.py were worked out by hand from docs/selection.md,
+so these tests validate the reference itself before it is used to check the SQL build.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Hand-made cases at every edge of the CS-LSTM protocol, worked out by hand from
-shared/protocols/cslstm.md; both the reference and the SQL build are checked against them.
+docs/cslstm.md; both the reference and the SQL build are checked against them.
 
 Conventions: a vehicle's rows are frames 100 .. 199 (100 rows) unless said otherwise, so its
 kept rows are frames 130 .. 197 (row 30 is frame 130; the last frame 199 must be > t + 1).

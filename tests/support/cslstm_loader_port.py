@@ -1,6 +1,6 @@
-"""A plain-Python port of protocol §8 (what `ngsimDataset` makes of a row), on the `.mat` files.
+"""A plain-Python port of docs/cslstm.md §8 (what `ngsimDataset` makes of a row), on `.mat` files.
 
-Written from shared/protocols/cslstm.md §8 as simply as possible, one row at a time, to check
+Written from docs/cslstm.md §8 as simply as possible, one row at a time, to check
 the vectorised loader (model/cslstm/data.py) and to time it against.
 """
 

@@ -1,4 +1,4 @@
-"""Small fake `ngsim build` folders with the exact SPEC §5 schema, for the model tests.
+"""Small fake `ngsim build` folders with the exact docs/selection.md §5 schema, for the model tests.
 
 Each fake target drives at a steady speed in lane L, changes lane (minimum-jerk, 12 ft over
 4 s) at its lane-change frame, and is surrounded by up to eight vehicles in lanes L-1..L+1
@@ -29,7 +29,7 @@ SLOT_GAP_SIGN = (1, -1, 0, 0, 1, -1, 1, -1)
 
 
 def schema() -> pa.Schema:
-    """The SPEC §5 STP schema, fixed-size lists and all."""
+    """The docs/selection.md §5 STP schema, fixed-size lists and all."""
     return pa.schema(
         [
             ("segment", pa.string()),
@@ -65,7 +65,7 @@ def make_samples(
     empty_probability: float = 0.2,
     segments: tuple[str, ...] = ("us-101/0750am-0805am", "us-101/0805am-0820am"),
 ) -> pa.Table:
-    """A table of fake samples in SPEC §5 layout, sorted by (segment, target_id, frame)."""
+    """Fake samples in the docs/selection.md §5 layout, sorted by (segment, target_id, frame)."""
     rng = np.random.default_rng(seed)
     rows: dict[str, list] = {name: [] for name in schema().names}
     n_frames = HISTORY_FRAMES + FUTURE_FRAMES + samples_per_target * 3

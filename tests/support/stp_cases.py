@@ -1,7 +1,7 @@
-"""Hand-made boundary cases for SPEC §2-§3, expectations worked out by hand from the SPEC.
+"""Hand-made boundary cases for docs/selection.md §2-§3, expectations worked out by hand.
 
-Each case is a tiny canonical ``tracks`` table (every SPEC §1 column) plus what the SPEC says
-must come out of it, with the arithmetic in comments. Both the reference
+Each case is a tiny canonical ``tracks`` table (every docs/selection.md §1 column) plus what
+the rules say must come out of it, with the arithmetic in comments. Both the reference
 (``tests/support/reference/stp_reference.py``) and the SQL build are checked against them.
 
 Conventions used throughout (paper preset):
@@ -31,7 +31,7 @@ import polars as pl
 DEFAULT_SEGMENT = "us-101/0750am-0805am"
 OTHER_SEGMENT = "us-101/0805am-0820am"
 
-# start = global_time - 100 * frame_id, constant per recording (SPEC §1); US-101's first
+# start = global_time - 100 * frame_id, constant per recording (selection §1); US-101's first
 # recording has frame 12 at 1118846979700.
 _START_MS = {DEFAULT_SEGMENT: 1118846978500, OTHER_SEGMENT: 1118847878500}
 
@@ -86,7 +86,7 @@ def track(
     v_width: float = 6.0,
     v_class: int = 2,
 ) -> pl.DataFrame:
-    """One vehicle's rows with every canonical column of SPEC §1 filled in."""
+    """One vehicle's rows with every canonical column of docs/selection.md §1 filled in."""
     frames = [int(f) for f in frames]
     xs = [float(v) for v in _column(local_x, frames)]
     ys = [float(v) for v in _column(local_y, frames)]
@@ -154,13 +154,13 @@ def tracks_of(*parts: pl.DataFrame) -> pl.DataFrame:
 
 
 def frames_range(first: int, stop: int) -> tuple[int, ...]:
-    """Frames first .. stop - 1 (half-open, like the SPEC's windows)."""
+    """Frames first .. stop - 1 (half-open, like the rules' windows)."""
     return tuple(range(first, stop))
 
 
 @dataclass(frozen=True)
 class Case:
-    """A tiny tracks table and its outcome, worked out by hand from the SPEC."""
+    """A tiny tracks table and its outcome, worked out by hand from docs/selection.md."""
 
     name: str
     tracks: pl.DataFrame
@@ -195,7 +195,7 @@ EMPTY = (0, 0, 0, 0, 0, 0, 0, 0)  # slots 1-8 of a sample without neighbours
 CASES: list[Case] = []
 
 # --- T3 at its boundary ---------------------------------------------------------------------
-# 10: local_y 100.0 .. 1100.0: 1100.0 - 100.0 = 1000.0 >= 1000 -> passes T3 (SPEC: ">=").
+# 10: local_y 100.0 .. 1100.0: 1100.0 - 100.0 = 1000.0 >= 1000 -> passes T3 (the rule says ">=").
 #     lc = 1100, local_y(1100) = 600 in [300, 1900]; T5 window [1040, 1160): x 18 and 6,
 #     move 12 > 10. Target, lc (1100, left: lane 1 < lane 2).
 # 11: the same but the last row at 1099.99: 1099.99 - 100.0 = 999.99 < 1000 -> T3.

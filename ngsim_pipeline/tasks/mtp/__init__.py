@@ -1,4 +1,4 @@
-"""MTP: an ego, its targets and surrounding vehicles per sample (SPEC §4, docs/mtp.md)."""
+"""MTP: an ego, its targets and surrounding vehicles per sample (docs/selection.md §4, mtp.md)."""
 
 from __future__ import annotations
 

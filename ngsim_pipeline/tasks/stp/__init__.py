@@ -1,4 +1,4 @@
-"""STP: one target and its eight neighbour slots per sample (SPEC §2-§5)."""
+"""STP: one target and its eight neighbour slots per sample (docs/selection.md §2-§5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Lays out the STP shard arrays (SPEC §5) from the slots the SQL selected.
+"""Lays out the STP shard arrays (docs/selection.md §5) from the slots the SQL selected.
 
 `sql/50_marts/01_shard_samples.sql` gives every slot of every sample with the row of its
 vehicle at t in `int_stp_track_rows`; here the arrays are gathered from those rows by
@@ -25,7 +25,7 @@ from ngsim_pipeline.row_gather import (
     table_of,
 )
 
-N_SLOTS = 9  # the target and its eight neighbour slots (SPEC §3)
+N_SLOTS = 9  # the target and its eight neighbour slots (docs/selection.md §3)
 ROWS_RELATION = "int_stp_track_rows"
 # What the writer reads of `stp_shard_samples`, per slot (ordered by sample, then slot).
 SLOT_COLUMNS = (

@@ -135,7 +135,7 @@ def _num(value: float) -> str:
 def explain_vehicle(
     build_dir: str | Path, vehicle_id: int, segment: str | None = None
 ) -> VehicleExplanation:
-    """Each criterion of SPEC §2 measured for one vehicle, and its candidates' fate."""
+    """Each criterion of docs/selection.md §2 measured for one vehicle, and its candidates' fate."""
     with open_build(build_dir) as built:
         params = built.params
         rows = built.sql(

@@ -1,4 +1,4 @@
-"""The STP shards (SPEC §5): their columns, and the writer that gathers their arrays."""
+"""The STP shards (docs/selection.md §5): their columns, and the writer that gathers them."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ SORT_KEYS = ("segment", "target_id", "frame")
 
 
 def stp_schema(params: BuildParams) -> pa.Schema:
-    """The STP shard schema of SPEC §5, list widths from the parameters."""
+    """The STP shard schema of docs/selection.md §5, list widths from the parameters."""
     points, future = params.history_points, params.future_points
     return pa.schema(
         [

@@ -1,1 +1,1 @@
-"""Independent plain-Python reference of SPEC §2-§3, used to check the SQL build."""
+"""Independent plain-Python reference of docs/selection.md §2-§3, used to check the SQL build."""

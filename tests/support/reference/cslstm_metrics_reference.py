@@ -1,7 +1,7 @@
 """The CS-LSTM protocol's metrics in plain numpy, written from the formulas alone.
 
 Independent of ``model.metrics``: loops over modes, the log-sum-exp by hand, float64.
-Inputs are a predictions file's columns as arrays (``docs/predictions.md``): ``mean``
+Inputs are a predictions file's columns as arrays (``docs/output.md``): ``mean``
 (n, M, T, 2), ``inv_sigma`` (n, M, T, 2), ``rho`` (n, M, T), ``mode_prob`` (n, M),
 ``scored`` (n,), ``fut`` (n, T, 2), ``present`` (n, T). All in ft; results per step.
 """

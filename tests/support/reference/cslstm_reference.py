@@ -1,10 +1,10 @@
-"""Plain-Python reference of the CS-LSTM protocol (shared/protocols/cslstm.md §1-§6).
+"""Plain-Python reference of the CS-LSTM protocol (docs/cslstm.md §1-§6).
 
 Written from the contract alone, rule by rule, independently of ``sql/``: no DuckDB, every
 number a numpy float32 scalar where the contract says single precision. Slow on purpose
 (loops over rows); meant for recordings of a few minutes.
 
-Input: a polars DataFrame with the canonical ``tracks`` columns (SPEC §1), unique on
+Input: a polars DataFrame with the canonical ``tracks`` columns (docs/selection.md §1), unique on
 ``(segment, vehicle_id, frame_id)``, rows in any order.
 Output: :class:`CslstmReference`: the kept rows of every split in the `.mat` order
 (``ds_id``, ``vehicle_id``, ``frame``) and the split's tracks.

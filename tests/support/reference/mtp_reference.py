@@ -1,10 +1,10 @@
-"""Plain numpy/Python reference of the MTP dataset rules (SPEC §4 as chosen in docs/mtp.md).
+"""Plain numpy/Python reference of the MTP rules (docs/selection.md §4 as chosen in docs/mtp.md).
 
 Written from docs/mtp.md alone, independently of ``sql/``, so that the tests can check the
-DuckDB build against it. The slot rules are STP's (SPEC §3) and are imported from
+DuckDB build against it. The slot rules are STP's (docs/selection.md §3) and are imported from
 ``stp_reference``; everything MTP-specific is one small function per rule of docs/mtp.md.
 
-Input: a polars DataFrame with the canonical ``tracks`` columns of SPEC §1, unique on
+Input: a polars DataFrame with the canonical ``tracks`` columns of docs/selection.md §1, unique on
 ``(segment, vehicle_id, frame_id)``, rows in any order. Parameters: ``BuildParams``
 (``mtp_frame_step``, ``mtp_min_targets``, ``mtp_max_surrounding``, the history / future
 frames and steps, the split fields). No target criteria T1-T5 apply: every vehicle may be an

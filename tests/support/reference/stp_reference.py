@@ -1,13 +1,13 @@
-"""Plain numpy/Python reference of SPEC §2 (target vehicles) and §3 (STP samples and split).
+"""Plain numpy/Python reference of docs/selection.md §2 (target vehicles) and §3 (STP samples).
 
-Written from the SPEC's text alone, independently of ``sql/``, so that the tests can check the
-DuckDB build against it. One small function per SPEC rule, per-vehicle loops, no cleverness:
+Written from docs/selection.md alone, independently of ``sql/``, so that the tests can check the
+DuckDB build against it. One small function per rule, per-vehicle loops, no cleverness:
 clarity over speed (a 3-minute, ~400-vehicle recording takes a few seconds).
 
-Input: a polars DataFrame with the canonical ``tracks`` columns of SPEC §1, unique on
+Input: a polars DataFrame with the canonical ``tracks`` columns of docs/selection.md §1, unique on
 ``(segment, vehicle_id, frame_id)``, rows in any order. Parameters: ``BuildParams``.
 
-Choices the SPEC leaves open are marked ``# SPEC-AMBIGUITY:``; the literal reading is taken.
+Choices the rules leave open are marked ``# RULE-AMBIGUITY:``; the literal reading is taken.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def load_vehicles(tracks: pl.DataFrame) -> dict[tuple[str, int], Vehicle]:
 
 
 # ---------------------------------------------------------------------------------------------
-# SPEC §2: one function per criterion
+# docs/selection.md §2: one function per criterion
 # ---------------------------------------------------------------------------------------------
 
 
@@ -163,10 +163,10 @@ def first_failed_criterion(v: Vehicle, params: BuildParams) -> str | None:
     if not t3_long_enough(v, params):
         return "T3"
     if not changes:
-        # SPEC-AMBIGUITY: with required_lane_changes = 0 (not the paper's) there is no lc, so
+        # RULE-AMBIGUITY: with required_lane_changes = 0 (not the paper's) there is no lc, so
         # T4/T5 cannot be evaluated; such a vehicle is rejected at T4.
         return "T4"
-    # SPEC-AMBIGUITY: with required_lane_changes > 1 the SPEC defines no single lc; the first
+    # RULE-AMBIGUITY: with required_lane_changes > 1 the rules define no single lc; the first
     # lane change is used. The paper's value is 1, where "the" lane change is unique.
     lc, _ = lane_change_frame(v, changes[0])
     if not t4_inside_study_area(v, lc, params):
@@ -238,7 +238,7 @@ def funnel(targets: pl.DataFrame) -> dict[str, dict[str, int]]:
 
 
 # ---------------------------------------------------------------------------------------------
-# SPEC §3: candidates, neighbour slots, samples
+# docs/selection.md §3: candidates, neighbour slots, samples
 # ---------------------------------------------------------------------------------------------
 
 
@@ -246,7 +246,7 @@ def candidate_frames(v: Vehicle, lc: int, params: BuildParams) -> range:
     """t in [lc - w, lc + w) intersected with [first_frame, last_frame), both half-open."""
     w = params.candidate_half_window_frames
     first, last = int(v.frames[0]), int(v.frames[-1])
-    # SPEC-AMBIGUITY: every integer frame of the window is a candidate, also frames inside a
+    # RULE-AMBIGUITY: every integer frame of the window is a candidate, also frames inside a
     # gap of the target's track (they fail with reason "target_no_row").
     return range(max(lc - w, first), min(lc + w, last))
 
@@ -335,7 +335,7 @@ def evaluate_candidate(
         return None, "target_no_row", 0
     slots = neighbour_slots(vehicles, index, target, t)
     neighbours = [s for s in slots[1:] if s != 0]  # duplicates kept and counted
-    # SPEC-AMBIGUITY: "the build counts how often that happened": counted here per candidate, as
+    # RULE-AMBIGUITY: "the build counts how often that happened": counted here per candidate, as
     # slot occurrences, for every candidate whose target has a row at t, whatever else rejects it.
     missing = sum(1 for s in neighbours if not has_row(vehicles, seg, s, t))
     if not target.has_frames(t - h, t):
@@ -458,7 +458,7 @@ def build_samples(
             v = vehicles[(c.segment, vid)]
             out["hist_mask"][i, k] = True
             r = v.row_of[t]
-            # SPEC-AMBIGUITY: slot_lane and slot_size are read from the slot's row at t (NGSIM's
+            # RULE-AMBIGUITY: slot_lane and slot_size are read from the slot's row at t (NGSIM's
             # v_length / v_width are constant per vehicle anyway).
             out["slot_lane"][i, k] = v.lane[r]
             out["slot_size"][i, k] = (v.v_length[r], v.v_width[r])
@@ -477,13 +477,13 @@ def build_samples(
 
 
 # ---------------------------------------------------------------------------------------------
-# SPEC §3: split
+# docs/selection.md §3: split
 # ---------------------------------------------------------------------------------------------
 
 
 def round_half_up(x: float) -> int:
     """floor(x + 0.5) in float64: the rounding of every fraction-to-count in the split."""
-    # SPEC-AMBIGUITY: the SPEC names no rounding; half rounds up (not Python's half-to-even),
+    # RULE-AMBIGUITY: the rules name no rounding; half rounds up (not Python's half-to-even),
     # written so that SQL can say exactly the same: floor(x + 0.5) on a DOUBLE.
     return math.floor(x + 0.5)
 
@@ -496,11 +496,11 @@ def resolve_size(size: float, n_samples: int, fallback_fraction: float) -> int:
     The result is capped at n.
     """
     if size < 1:
-        # SPEC-AMBIGUITY: the fallback is written for counts only, so a fraction >= 0.5 is used
+        # RULE-AMBIGUITY: the fallback is written for counts only, so a fraction >= 0.5 is used
         # as given.
         k = round_half_up(size * n_samples)
     else:
-        count = int(size)  # SPEC-AMBIGUITY: a non-integer count (e.g. 12.7) is truncated
+        count = int(size)  # RULE-AMBIGUITY: a non-integer count (e.g. 12.7) is truncated
         k = round_half_up(n_samples * fallback_fraction) if 2 * count >= n_samples else count
     return min(k, n_samples)
 
@@ -511,7 +511,7 @@ def _sha(text: str) -> str:
 
 def split_sizes(n_samples: int, params: BuildParams) -> tuple[int, int]:
     """(validation size, test size) requested, both resolved against all n_samples."""
-    # SPEC-AMBIGUITY: test_size is resolved like val_size (same fallback share, "half" of ALL
+    # RULE-AMBIGUITY: test_size is resolved like val_size (same fallback share, "half" of ALL
     # samples), and then taken after validation from what is left.
     n_val = resolve_size(params.val_size, n_samples, params.fallback_val_fraction)
     n_test = resolve_size(params.test_size, n_samples, params.fallback_val_fraction)
@@ -519,7 +519,7 @@ def split_sizes(n_samples: int, params: BuildParams) -> tuple[int, int]:
 
 
 def assign_split(samples: dict[str, np.ndarray], params: BuildParams) -> np.ndarray:
-    """'train' / 'val' / 'test' per sample (SPEC §3 Split), no random generator involved."""
+    """'train' / 'val' / 'test' per sample (docs/selection.md §3, Split), no random generator."""
     segs = [str(s) for s in samples["segment"]]
     tids = [int(x) for x in samples["target_id"]]
     frames = [int(x) for x in samples["frame"]]
