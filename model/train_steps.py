@@ -157,10 +157,10 @@ def announce(s: Session) -> None:
     targets = ""
     if config["train_targets"] != config["train_samples"]:
         targets = f" ({config['train_targets']:,} targets)"
-    name = "" if s.leaf.name == "stp" else s.leaf.name.upper() + " "
+    label = s.leaf.labels.get(config["model"], config["model"].upper())
     s.say(
-        f"training {name}{s.leaf.labels.get(config['model'], config['model'].upper())} "
-        f"({config['parameters']:,} parameters) on {config['train_samples']:,} samples"
+        f"training {label} ({config['parameters']:,} parameters) on "
+        f"{config['train_samples']:,} {s.leaf.name} samples"
         f"{targets}, validating on {config['val_samples']:,}; batch {config['batch_size']}, "
         f"{s.device}, recipe {s.recipe.name} "
         f"(lr {config['lr']:g}{', one-cycle' if s.schedule else ''})"

@@ -4,6 +4,7 @@ and runs of different builds refused."""
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 from pathlib import Path
@@ -55,6 +56,15 @@ def test_cslstm_models_default_to_the_released_recipe(runs: dict[str, Path]) -> 
     assert json.loads((runs["gr"] / "config.json").read_text())["recipe"] == "default"
     assert RECIPES["released"].pretrain_epochs(8) == 5
     assert (RECIPES["released"].epochs, RECIPES["released"].batch_size) == (8, 128)
+
+
+def test_training_prints_the_network_and_its_parameter_count(tiny: Path, tmp_path: Path) -> None:
+    from rich.console import Console
+
+    shown = io.StringIO()
+    console = Console(file=shown, width=300)
+    train(tiny, tmp_path / "v", model="vlstm", epochs=1, batch_size=512, console=console)
+    assert "training V-LSTM (110,853 parameters) on " in shown.getvalue()
 
 
 def test_pretraining_is_the_masked_mse_of_the_true_manoeuvre(tiny: Path) -> None:
