@@ -15,8 +15,9 @@ It reports samples/s and the share of the epoch spent waiting for data (the time
 ``--batches`` batches of each. The network is a parameter: ``--network module:factory``
 names a zero-argument callable returning a module called as the released
 ``highwayNet(hist, nbrs, mask, lat_enc, lon_enc)`` that returns ``(fut_pred, lat_pred,
-lon_pred)`` in training mode; by default the stand-in below, built at the released sizes
-(194,954 parameters, checked).
+lon_pred)`` in training mode; by default this project's CS-LSTM(M)
+(:class:`model.cslstm.networks.HighwayNet`, 194,954 parameters, checked) through an adapter
+to the released tensor layout.
 
     python benchmarks/bench_cslstm_train.py [--minutes 1] [--batches 60] [--network M:F]
 """
@@ -46,46 +47,27 @@ GOAL_DATA_SHARE = 0.05  # issue 19, point 6
 CSLSTM_M_PARAMETERS = 194_954
 
 
-class StandIn(nn.Module):
-    """CS-LSTM(M) as the released ``highwayNet`` lays it out, at its default sizes."""
+class ReleasedLayout(nn.Module):
+    """This project's CS-LSTM(M) (:class:`model.cslstm.networks.HighwayNet`) called as the
+    released ``highwayNet``: time-major tensors in, ``(fut_pred, lat_pred, lon_pred)`` out."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.ip_emb = nn.Linear(2, 32)
-        self.enc_lstm = nn.LSTM(32, 64, 1)
-        self.dyn_emb = nn.Linear(64, 32)
-        self.soc_conv = nn.Conv2d(64, 64, 3)
-        self.conv_3x1 = nn.Conv2d(64, 16, (3, 1))
-        self.soc_maxpool = nn.MaxPool2d((2, 1), padding=(1, 0))
-        self.dec_lstm = nn.LSTM(112 + 5, 128)
-        self.op = nn.Linear(128, 5)
-        self.op_lat = nn.Linear(112, 3)
-        self.op_lon = nn.Linear(112, 2)
-        self.act = nn.LeakyReLU(0.1)
+        from model.cslstm.networks import HighwayNet
+
+        self.net = HighwayNet("cslstm-m")
 
     def forward(self, hist, nbrs, mask, lat_enc, lon_enc):  # noqa: ANN001, ANN201
         """Training mode: the true manoeuvres condition the decoder."""
-        _, (hist_enc, _) = self.enc_lstm(self.act(self.ip_emb(hist)))
-        hist_enc = self.act(self.dyn_emb(hist_enc.view(hist_enc.shape[1], -1)))
-        _, (nbrs_enc, _) = self.enc_lstm(self.act(self.ip_emb(nbrs)))
-        nbrs_enc = nbrs_enc.view(nbrs_enc.shape[1], -1)
-        soc = torch.zeros_like(mask, dtype=nbrs_enc.dtype).masked_scatter_(mask.bool(), nbrs_enc)
-        soc = soc.permute(0, 3, 2, 1)
-        soc = self.soc_maxpool(self.act(self.conv_3x1(self.act(self.soc_conv(soc)))))
-        enc = torch.cat((soc.view(-1, 80), hist_enc), 1)
-        lat_pred = torch.softmax(self.op_lat(enc), dim=1)
-        lon_pred = torch.softmax(self.op_lon(enc), dim=1)
-        dec = torch.cat((enc, lat_enc, lon_enc), 1).repeat(25, 1, 1)
-        h_dec, _ = self.dec_lstm(dec)
-        out = self.op(h_dec)
-        out = torch.cat((out[..., :2], torch.exp(out[..., 2:4]), torch.tanh(out[..., 4:5])), dim=-1)
-        return out, lat_pred, lon_pred
+        cells = mask[..., 0].bool()  # the released mask repeats each cell over 64 channels
+        out = self.net(hist.transpose(0, 1), nbrs.transpose(0, 1), cells, lat_enc, lon_enc)
+        return out.mean[:, 0].transpose(0, 1), out.lat_pred, out.lon_pred
 
 
 def load_network(spec: str | None) -> Callable[[], nn.Module]:
-    """``module:factory`` as a callable (the stand-in when ``spec`` is None)."""
+    """``module:factory`` as a callable (this project's CS-LSTM(M) when ``spec`` is None)."""
     if spec is None:
-        return StandIn
+        return ReleasedLayout
     module, _, name = spec.partition(":")
     return getattr(importlib.import_module(module), name)
 
@@ -136,11 +118,10 @@ def native_batches(split: object, batch_size: int, seed: int) -> Iterable:
 
 def make_build(workdir: Path, minutes: float) -> tuple[Path, Path]:
     """A CS-LSTM build of two synthetic recordings and its `.mat` export (cached)."""
-    from ngsim_pipeline.cslstm_export import export_cslstm_mat
-
     from ngsim_pipeline.build import build
     from ngsim_pipeline.params import CSLSTM_PRESET
     from ngsim_pipeline.synth import synthesize
+    from ngsim_pipeline.tasks.cslstm.export import export_cslstm_mat
 
     out, mats = workdir / f"build-{minutes:g}min", workdir / f"mat-{minutes:g}min"
     if not (out / "manifest.json").is_file():
@@ -177,7 +158,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: default)")
-    parser.add_argument("--network", help="module:factory of the network (default: stand-in)")
+    parser.add_argument(
+        "--network", help="module:factory of the network (default: this project's CS-LSTM(M))"
+    )
     args = parser.parse_args()
 
     from torch.utils.data import DataLoader
@@ -201,7 +184,7 @@ def main() -> None:
     net = factory().to(device)
     parameters = sum(p.numel() for p in net.parameters())
     if args.network is None and parameters != CSLSTM_M_PARAMETERS:
-        raise SystemExit(f"stand-in has {parameters:,} parameters, not {CSLSTM_M_PARAMETERS:,}")
+        raise SystemExit(f"CS-LSTM(M) has {parameters:,} parameters, not {CSLSTM_M_PARAMETERS:,}")
     initial = {k: v.clone() for k, v in net.state_dict().items()}
 
     loader = DataLoader(
@@ -222,7 +205,7 @@ def main() -> None:
     native = figures["native"]
 
     print(
-        f"CS-LSTM(M) {'stand-in' if args.network is None else args.network} "
+        f"CS-LSTM(M) {'(model.cslstm)' if args.network is None else args.network} "
         f"({parameters:,} parameters), batch {args.batch_size}, {device}, "
         f"{torch.get_num_threads()} torch thread(s), {os.cpu_count()} CPUs; "
         f"{len(split):,} training samples, {args.batches} batches timed per loader"
