@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from model.errors import ModelError
-from model.shards import read_manifest, shard_files
+from model.shards import file_sha256, read_manifest, shard_files
 from model.typing import StrPath
 
 #: The hex digits of a digest shown in messages.
@@ -28,14 +28,6 @@ OTHER_BUILD_FLAG = "--other-build"
 def _sha256_json(value: Any) -> str:
     text = json.dumps(value, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _params_sha256(root: Path, manifest: dict[str, Any]) -> str:
@@ -69,7 +61,7 @@ def _listed(root: Path, manifest: dict[str, Any], kind: str) -> list[dict[str, s
     if kind != "shards":
         return []
     return [
-        {"name": p.relative_to(root).as_posix(), "sha256": _file_sha256(p)}
+        {"name": p.relative_to(root).as_posix(), "sha256": file_sha256(p)}
         for p in shard_files(root)
     ]
 
