@@ -36,7 +36,7 @@ INGEST = """
 import time
 from ngsim_pipeline.ingest import ingest
 started, cpu = time.perf_counter(), time.process_time()
-found = ingest([{archive!r}], {db!r}, progress=False)
+found = ingest([{archive!r}], {db!r})
 _result = {{
     "seconds": time.perf_counter() - started,
     "ingest_cpu_s": time.process_time() - cpu,

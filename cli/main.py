@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
+from typer.core import TyperGroup
 
 from cli import (
     build,
@@ -21,7 +22,25 @@ from cli import (
     train,
 )
 
+
+class _OneLineBadValues(TyperGroup):
+    """The root group: a value its option's type refuses (``--vehicle abc``) is one line on
+    stderr and exit code 2, as every other refusal is one line, instead of a usage panel."""
+
+    def invoke(self, ctx: Any) -> Any:
+        """Run the subcommand; a bad parameter value becomes one ``error:`` line."""
+        try:
+            return super().invoke(ctx)
+        except typer.BadParameter as exc:
+            from cli._console import say_error
+
+            command = exc.ctx.command_path if exc.ctx is not None else "ngsim"
+            say_error(f"{exc.format_message()} (see `{command} -h`)")
+            raise typer.Exit(code=2) from None
+
+
 app = typer.Typer(
+    cls=_OneLineBadValues,
     name="ngsim",
     help="NGSIM trajectories to trajectory-prediction datasets, and the GNN-RNN that uses them.",
     no_args_is_help=True,

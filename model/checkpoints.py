@@ -11,6 +11,7 @@ A checkpoint written before digests existed still loads, with one :class:`ModelN
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import pickle
 import warnings
@@ -63,8 +64,19 @@ def _canonical(obj: Any) -> Iterator[bytes]:
 def save_checkpoint(state: dict[str, Any], path: Path) -> None:
     """``torch.save`` ``state`` with its digest to a temporary file, then rename (kill-safe)."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save({**state, DIGEST_KEY: payload_digest(state)}, tmp)
-    os.replace(tmp, path)
+    # serialised in memory first: torch's own file writer reports a full disk as "unexpected
+    # pos" (no errno); a plain write raises OSError(ENOSPC), which is named as a full disk
+    buffer = io.BytesIO()
+    torch.save({**state, DIGEST_KEY: payload_digest(state)}, buffer)
+    try:
+        with open(tmp, "wb") as handle:
+            handle.write(buffer.getbuffer())
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def load_checkpoint(

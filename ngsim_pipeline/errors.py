@@ -40,6 +40,10 @@ def first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+class NoSpaceError(NgsimError):
+    """A full disk, in one line that names what was being written (and the space free)."""
+
+
 class Interrupted(NgsimError):
     """Ctrl-C stopped the command; the message says what is left. The CLI exits with 130."""
 
@@ -94,9 +98,9 @@ def output_space(path: str | Path, needed: int | None = None, tail: str = "") ->
     """Turn a full disk met while writing `path` into one NgsimError naming it."""
     try:
         yield
-    except Interrupted:
+    except (Interrupted, NoSpaceError):  # the latter already names where the space ran out
         raise
     except Exception as exc:
         if not is_no_space(exc):
             raise
-        raise NgsimError(no_space_message(path, needed, tail)) from None
+        raise NoSpaceError(no_space_message(path, needed, tail)) from None

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ngsim_pipeline.errors import output_space
 from ngsim_pipeline.inspect import open_build
 from ngsim_pipeline.quality import HISTOGRAM_RELATION, SECTIONS
 
@@ -80,7 +81,8 @@ def plot_accelerations(build_dir: str | Path, out: str | Path) -> Path:
     )
     fig.suptitle(f"Position-derived accelerations per recording ({smoothing})", fontsize=12)
     fig.tight_layout()
-    return save_png(fig, out)
+    with output_space(out, tail="no file was left half-written"):
+        return save_png(fig, out)
 
 
 def _drawn(part: Any) -> tuple[np.ndarray, np.ndarray, float]:

@@ -28,7 +28,13 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ngsim_pipeline.errors import InputError, NgsimError
+from ngsim_pipeline.errors import (
+    InputError,
+    NgsimError,
+    NoSpaceError,
+    is_no_space,
+    no_space_message,
+)
 from ngsim_pipeline.sources.detect import (
     EMPTY_ZIP_MAGIC,
     ZIP_MAGIC,
@@ -143,6 +149,15 @@ class _Scratch:
             )
 
     def _cannot_write(self, shown: str, exc: OSError, size: int) -> NgsimError:
+        if is_no_space(exc):  # the scratch disk is full, not the archive damaged
+            return NoSpaceError(
+                no_space_message(
+                    self.folder,
+                    size,
+                    f"{shown} could not be extracted; free space there or point TMPDIR at a"
+                    " folder with room",
+                )
+            )
         return NgsimError(
             f"{shown}: cannot extract it to the temporary folder {self.folder}"
             f" ({exc.strerror or exc}; the member is {size:,} bytes): free space there"

@@ -10,7 +10,7 @@ import polars as pl
 
 from ngsim_pipeline.atomic import atomic_writer
 from ngsim_pipeline.columns import COLUMNS
-from ngsim_pipeline.errors import NgsimError
+from ngsim_pipeline.errors import NgsimError, NoSpaceError, is_no_space, no_space_message
 from ngsim_pipeline.synth.columns import Recording
 
 # Decimals NGSIM prints: positions 3, vehicle size 1, speed/accel/headways 2; the rest integers.
@@ -219,5 +219,7 @@ def write_recording(
                 fh.write((",".join(header) + eol).encode())
             lines.write_csv(fh, include_header=False, quote_style="never", line_terminator=eol)
     except OSError as exc:
+        if is_no_space(exc):
+            raise NoSpaceError(no_space_message(path)) from None
         raise NgsimError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
