@@ -126,12 +126,16 @@ def build(
         raise NgsimError(
             f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
         ) from None
-    # Spill folders of killed builds (the name holds the pid that made it).
-    remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
-    # a full disk (the build's or the spill folder's): one line, the staged folder removed
-    with output_space(out_dir):
-        return _build_staged(inputs, out_dir, target, staged, params, location, segment,
-                             force, twin, on_progress)  # fmt: skip
+    try:
+        # Spill folders of killed builds (the name holds the pid that made it).
+        remove_dead_leftovers(Path(tempfile.gettempdir()), _SCRATCH)
+        # a full disk (the build's or the spill folder's): one line, the staged folder removed
+        with output_space(out_dir):
+            return _build_staged(inputs, out_dir, target, staged, params, location, segment,
+                                 force, twin, on_progress)  # fmt: skip
+    except BaseException:  # also a Ctrl-C before _build_staged's own clean-up is in place
+        discard(staged)
+        raise
 
 
 def _build_staged(

@@ -110,8 +110,12 @@ def export_cslstm_mat(
         raise NgsimError(
             f"--out {out_dir}: cannot write in {target.parent} ({exc.strerror or exc})"
         ) from None
-    with output_space(out_dir):
-        _write(staged, target, shard_paths, track_paths, force, on_split)
+    try:
+        with output_space(out_dir):
+            _write(staged, target, shard_paths, track_paths, force, on_split)
+    except BaseException:  # also a Ctrl-C before _write's own clean-up is in place
+        discard(staged)
+        raise
     return [out_dir / name for name in MAT_FILES.values()]
 
 
