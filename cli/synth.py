@@ -50,6 +50,7 @@ def main(
         TimeRemainingColumn(),
         console=err_console,  # stdout stays for the summary
         transient=True,
+        disable=not err_console.is_terminal,  # on a pipe it would only leave an empty line
     ) as bar:
         task = bar.add_task(location, total=1, rate="")
 

@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 
 from ngsim_pipeline.atomic import file_sha256, fsync_handle, write_json_atomic
 from ngsim_pipeline.errors import Interrupted, NgsimError, is_no_space, output_space
+from ngsim_pipeline.guards import check_writable_folder
 from ngsim_pipeline.progress import ProgressCallback
 from ngsim_pipeline.sources.segments import LOCATIONS
 
@@ -299,6 +300,7 @@ def download(
     out_dir = Path(out_dir)
     if options.page_size < 1:
         raise NgsimError(f"--page-size must be at least 1, got {options.page_size}")
+    check_writable_folder(out_dir, "--out")  # its files are written beside, then renamed
     out_dir.mkdir(parents=True, exist_ok=True)
     record_path = out_dir / RECORD_NAME
     record = {"dataset": DATASET_ID, "files": {}}

@@ -94,3 +94,25 @@ def check_target(out_dir: Path, force: bool, marker: str, kind: str, flag: str =
             f"{flag} {out_dir}: cannot replace it, {locked} is read-only; make it writable"
             f" or choose another {flag} (nothing was changed)"
         )
+
+
+def check_replaceable_file(path: Path, flag: str) -> None:
+    """Refuse an output file that is read-only: checked before any work, so that the old file
+    is kept (a rename would replace a file its owner marked as not to be changed)."""
+    if path.is_file() and not os.access(path, os.W_OK, effective_ids=_EFFECTIVE):
+        raise NgsimError(
+            f"{flag} {path} is read-only; make it writable or choose another {flag}"
+            " (nothing was changed)"
+        )
+
+
+def check_writable_folder(folder: Path, flag: str) -> None:
+    """Refuse an output folder (or its nearest existing parent) that cannot be written in."""
+    here = folder
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if here.is_dir() and not os.access(here, os.W_OK | os.X_OK, effective_ids=_EFFECTIVE):
+        raise NgsimError(
+            f"{flag} {folder}: cannot write in {here}, it is read-only; make it writable"
+            f" or choose another {flag} (nothing was changed)"
+        )

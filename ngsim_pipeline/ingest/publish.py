@@ -11,7 +11,7 @@ import duckdb
 
 from ngsim_pipeline.atomic import remove_dead_leftovers
 from ngsim_pipeline.errors import NgsimError, first_line, output_space
-from ngsim_pipeline.guards import check_paths
+from ngsim_pipeline.guards import check_paths, check_replaceable_file
 from ngsim_pipeline.ingest.load import IngestResult, load_tracks
 from ngsim_pipeline.params import PAPER_PRESET, BuildParams
 from ngsim_pipeline.progress import ProgressCallback
@@ -25,6 +25,7 @@ def _check_db(db: Path, inputs: Sequence[str | Path]) -> None:
         raise NgsimError(f"--db {db} is a folder, expected a database file name")
     if not db.parent.exists():
         raise NgsimError(f"--db {db}: folder {db.parent} does not exist")
+    check_replaceable_file(db, "--db")
 
 
 def _record_files(con: duckdb.DuckDBPyConnection, result: IngestResult) -> None:

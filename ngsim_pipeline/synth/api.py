@@ -101,6 +101,7 @@ def synthesize(
     **quirks: Any,
 ) -> SynthSummary:
     """Simulate ``recordings`` recordings and write them in ``fmt`` to ``out`` (file or folder)."""
+    from ngsim_pipeline.guards import check_replaceable_file, check_writable_folder
     from ngsim_pipeline.synth.writers import write_recording
 
     if fmt not in FORMATS:
@@ -116,6 +117,8 @@ def synthesize(
         out = out / default_file_name(location, 0, fmt)
     elif not out.parent.exists():
         raise NgsimError(f"{out.parent}: folder does not exist")
+    check_writable_folder(out.parent, "--out")
+    check_replaceable_file(out, "--out")
     t_sim = time.perf_counter()
     recs = []
     for k in range(recordings):

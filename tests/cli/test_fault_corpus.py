@@ -24,6 +24,8 @@ QUIET = {
     "sql": [],
     "explain": [],
     "export": [],
+    "synth": [],
+    "download": ["--quiet"],
 }
 HANG_LIMIT_S = 30  # a command that reads a pipe waits forever: fail instead
 
@@ -91,7 +93,7 @@ def test_fault_gives_one_line_exit_1_and_keeps_the_good_outputs(
     assert result.exception is None or isinstance(result.exception, SystemExit), (
         f"{type(result.exception).__name__}: {result.exception}"
     )
-    assert result.exit_code == 1, result.output
+    assert result.exit_code == fault.exit_code, result.output
     lines = result.stderr.splitlines()
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith("error: ")

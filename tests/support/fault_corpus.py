@@ -41,6 +41,7 @@ class Fault:
     argv: Callable[[Path, Goods], dict[str, list[str]]]
     message: str  # regex searched in the one line on stderr
     unprivileged: bool = False  # run without root's override of file permissions
+    exit_code: int = 1  # 2: a value the option's type refuses (click's usage error)
 
 
 def _against_goods(inputs: list[Path], goods: Goods) -> dict[str, list[str]]:
@@ -819,5 +820,100 @@ FAULTS = (
         _read_only_build,
         r"cannot replace it, .*old-build is read-only",
         unprivileged=True,
+    ),
+)
+
+
+# ---------- i22 round three: read-only outputs of the commands without --force
+
+
+def _read_only_db(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    old = tmp / "old.duckdb"
+    shutil.copy(goods.db, old)
+    old.chmod(0o444)
+    return {"ingest": [str(goods.raw), "--db", str(old)]}
+
+
+def _read_only_recording(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    old = tmp / f"{STEM}.txt"
+    old.write_text("an earlier recording\n")
+    old.chmod(0o444)
+    return {"synth": ["--out", str(old), "--minutes", "0.2"]}
+
+
+def _in_read_only_folder(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    folder = tmp / "locked"
+    folder.mkdir()
+    folder.chmod(0o555)
+    return {
+        "synth": ["--out", str(folder / f"{STEM}.txt"), "--minutes", "0.2"],
+        # refused before any request: the address answers nothing
+        "download": ["--out", str(folder / "ngsim"), "--base-url", "http://127.0.0.1:9"],
+    }
+
+
+def _read_only_download(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+    folder = tmp / "ngsim"
+    folder.mkdir()
+    (folder / "download.json").write_text('{"dataset": "8ect-6jqj", "files": {}}\n')
+    folder.chmod(0o555)
+    return {"download": ["--out", str(folder), "--base-url", "http://127.0.0.1:9"]}
+
+
+FAULTS = (
+    *FAULTS,
+    Fault(
+        "ingest --db onto a read-only database",
+        ("ingest",),
+        _read_only_db,
+        r"--db .*old\.duckdb is read-only; make it writable or choose another --db",
+        unprivileged=True,
+    ),
+    Fault(
+        "synth --out onto a read-only file",
+        ("synth",),
+        _read_only_recording,
+        r"--out .*\.txt is read-only; make it writable or choose another --out",
+        unprivileged=True,
+    ),
+    Fault(
+        "output in a read-only folder (synth, download)",
+        ("synth", "download"),
+        _in_read_only_folder,
+        r"--out .*: cannot write in .*locked, it is read-only",
+        unprivileged=True,
+    ),
+    Fault(
+        "download into a read-only download folder",
+        ("download",),
+        _read_only_download,
+        r"--out .*ngsim: cannot write in .*ngsim, it is read-only",
+        unprivileged=True,
+    ),
+)
+
+
+def _explain(*args: str):
+    def argv(tmp: Path, goods: Goods) -> dict[str, list[str]]:
+        return {"explain": [str(goods.build), *args]}
+
+    return argv
+
+
+FAULTS = (
+    *FAULTS,
+    Fault(
+        "vehicle id not a number",
+        ("explain",),
+        _explain("--vehicle", "abc"),
+        r"^error: Invalid value for '--vehicle': .*integer.* \(see `.* explain -h`\)$",
+        exit_code=2,
+    ),
+    Fault(
+        "vehicle id missing",
+        ("explain",),
+        _explain(),
+        r"^error: Missing option '--vehicle'",
+        exit_code=2,
     ),
 )
