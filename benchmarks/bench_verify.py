@@ -1,10 +1,14 @@
-"""What checking a build's files against the manifest's sha256 adds to an epoch and an evaluation.
+"""What checking a build's files against the manifest's sha256 adds to an epoch, an
+evaluation and (``--preset cslstm``) an export.
 
-Usage: ``python benchmarks/bench_verify.py [--minutes 15] [--preset stp|cslstm] [--recordings 1]``.
+Usage: ``python benchmarks/bench_verify.py [--minutes 15] [--preset stp|cslstm] [--recordings 1]
+[--export-only]``.
 Makes a synthetic build under ``bench-out/verify/`` (kept for a rerun), then times, in this
 process: the check alone (``model.shards.verify_files`` over every shard and tracks file,
 page cache warm as it is when a build is opened), one training epoch of GR and one
-evaluation, each of which opens the build and so pays the check once.
+evaluation, each of which opens the build and so pays the check once; for a CS-LSTM build
+also export's own check (``ngsim_pipeline.verify.verify_build_files``) and one
+``cslstm-mat`` export, which pays it once.
 """
 
 from __future__ import annotations
@@ -61,28 +65,50 @@ def main() -> None:
     parser.add_argument("--preset", default="stp", choices=("stp", "cslstm"))
     parser.add_argument("--minutes", type=float, default=15.0)
     parser.add_argument("--recordings", type=int, default=1)
+    parser.add_argument(
+        "--export-only", action="store_true", help="time the check and the export, no epoch"
+    )
     args = parser.parse_args()
+    if args.export_only and args.preset != "cslstm":
+        parser.error("--export-only needs --preset cslstm")
     root = make_build(args.preset, args.minutes, args.recordings)
     check_seconds(root)  # warm the page cache, as a build just written or read is
     checks = sorted(check_seconds(root)[0] for _ in range(5))
     check_s, size = checks[2], check_seconds(root)[1]
-    from model.evaluate import evaluate
-    from model.train import train
-
-    run = OUT / f"run-{root.name}"
-    shutil.rmtree(run, ignore_errors=True)
-    shards._VERIFIED.clear()
-    t0 = time.perf_counter()
-    train(root, run, "gr", epochs=1, batch_size=64)
-    epoch_s = time.perf_counter() - t0
-    shards._VERIFIED.clear()
-    t0 = time.perf_counter()
-    evaluate([run], split="val")
-    evaluate_s = time.perf_counter() - t0
     print(f"build {root}: {size / 1e6:.1f} MB of shards and tracks")
     print(f"check (median of 5): {check_s:.3f} s ({size / 1e6 / check_s:.0f} MB/s)")
-    print(f"train, one epoch:    {epoch_s:.2f} s, the check {100 * check_s / epoch_s:.1f}% of it")
-    print(f"evaluate:            {evaluate_s:.2f} s, the check {100 * check_s / evaluate_s:.1f}%")
+    if not args.export_only:
+        from model.evaluate import evaluate
+        from model.train import train
+
+        run = OUT / f"run-{root.name}"
+        shutil.rmtree(run, ignore_errors=True)
+        shards._VERIFIED.clear()
+        t0 = time.perf_counter()
+        train(root, run, "gr", epochs=1, batch_size=64)
+        epoch_s = time.perf_counter() - t0
+        shards._VERIFIED.clear()
+        t0 = time.perf_counter()
+        evaluate([run], split="val")
+        evaluate_s = time.perf_counter() - t0
+        share, of_evaluate = 100 * check_s / epoch_s, 100 * check_s / evaluate_s
+        print(f"train, one epoch:    {epoch_s:.2f} s, the check {share:.1f}% of it")
+        print(f"evaluate:            {evaluate_s:.2f} s, the check {of_evaluate:.1f}%")
+    if args.preset == "cslstm":
+        from ngsim_pipeline.export import export
+        from ngsim_pipeline.verify import verify_build_files
+
+        def export_check_s() -> float:
+            t0 = time.perf_counter()
+            verify_build_files(root)
+            return time.perf_counter() - t0
+
+        verify_s = sorted(export_check_s() for _ in range(5))[2]
+        t0 = time.perf_counter()
+        export(root, OUT / f"export-{root.name}", "cslstm-mat", force=True)
+        export_s = time.perf_counter() - t0
+        print(f"export's check (median of 5): {verify_s:.3f} s")
+        print(f"export:              {export_s:.2f} s, the check {100 * verify_s / export_s:.1f}%")
 
 
 if __name__ == "__main__":
