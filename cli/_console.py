@@ -50,7 +50,8 @@ def _is_interrupt(exc: BaseException | None) -> bool:
         text = str(exc).strip().lower()
         if text == _QUERY_INTERRUPTED or text.startswith(_INTERRUPT_ERROR):
             return True
-        exc = exc.__cause__ or exc.__context__
+        # an error raised `from None` stands for itself (a --timeout's own message)
+        exc = exc.__cause__ if exc.__suppress_context__ else (exc.__cause__ or exc.__context__)
     return False
 
 
@@ -107,6 +108,8 @@ def user_errors() -> Iterator[None]:
         with warnings.catch_warnings(), _one_ctrl_c():
             warnings.showwarning = _notes_as_lines(warnings.showwarning)
             yield
+    except (typer.Exit, typer.Abort):  # a command's own exit (it has said why)
+        raise
     except (Interrupted, ModelInterrupted) as exc:
         _say(str(exc), prefix="")
         raise typer.Exit(code=INTERRUPTED_EXIT) from None
