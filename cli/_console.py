@@ -35,6 +35,12 @@ _QUERY_INTERRUPTED = "query interrupted"
 _INTERRUPT_ERROR = "interrupt error"
 
 
+class _CtrlC:
+    """Whether Ctrl-C was pressed in the current command."""
+
+    seen = False
+
+
 def _is_interrupt(exc: BaseException | None) -> bool:
     """Ctrl-C, as Python raises it or as DuckDB reports a query it stopped, also when a
     library turned it into another error (one that blames the file being read)."""
@@ -53,12 +59,6 @@ def _is_interrupt(exc: BaseException | None) -> bool:
         # an error raised `from None` stands for itself (a --timeout's own message)
         exc = exc.__cause__ if exc.__suppress_context__ else (exc.__cause__ or exc.__context__)
     return False
-
-
-class _CtrlC:
-    """Whether Ctrl-C was pressed in the current command."""
-
-    seen = False
 
 
 def _first_ctrl_c_only(signum: int, frame: object) -> None:

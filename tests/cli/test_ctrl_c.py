@@ -241,3 +241,21 @@ def test_ctrl_c_during_train_says_how_to_resume(made, tmp_path: Path) -> None:
     )
     assert_interrupted(code, err, quiet=False, line=r"interrupted(;| during) .*")
     assert not list(run.glob("*.tmp"))
+
+
+def test_a_ctrl_c_that_a_library_turns_into_another_error_is_still_one(capsys) -> None:
+    """A KeyboardInterrupt inside a module's import comes out as an AttributeError of the
+    half-imported module (pyarrow importing pandas did): exit 130 and the one line, still."""
+    import typer
+
+    from cli._console import user_errors
+
+    with pytest.raises(typer.Exit) as stopped, user_errors():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)  # the handler raises KeyboardInterrupt first
+        except KeyboardInterrupt:
+            raise AttributeError("partially initialized module 'pandas' has no attribute") from None
+    assert stopped.value.exit_code == INTERRUPTED_EXIT
+    assert capsys.readouterr().err == f"{INTERRUPTED}\n"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
