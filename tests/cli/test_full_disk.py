@@ -27,6 +27,7 @@ from ngsim_pipeline.presets import resolve
 from tests.support.fault_corpus import STEM
 from tests.support.portal_server import PortalData, portal
 
+pytestmark = pytest.mark.slow
 NO_SPACE = r"^error: no space left on device (writing|extracting) "
 
 
