@@ -46,11 +46,16 @@ def output_space(path: str | Path, tail: str = "nothing was replaced") -> Iterat
     except Exception as exc:
         if not is_no_space(exc):
             raise
-        here = Path(path).absolute()
-        while not here.exists() and here != here.parent:
-            here = here.parent
-        try:
-            free = f" ({shutil.disk_usage(here).free / 2**20:,.1f} MB free)"
-        except OSError:
-            free = ""
-        raise ModelError(f"no space left on device writing {path}{free}; {tail}") from None
+        raise ModelError(no_space_message(path, tail)) from None
+
+
+def no_space_message(path: str | Path, tail: str) -> str:
+    """One line for a full disk met writing ``path``: the space left there, and ``tail``."""
+    here = Path(path).absolute()
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    try:
+        free = f" ({shutil.disk_usage(here).free / 2**20:,.1f} MB free)"
+    except OSError:
+        free = ""
+    return f"no space left on device writing {path}{free}; {tail}"

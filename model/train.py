@@ -30,7 +30,7 @@ import torch
 from model import distributed
 from model.build_digest import build_digest
 from model.device import resolve_device
-from model.errors import Interrupted, ModelError, is_no_space
+from model.errors import Interrupted, ModelError, is_no_space, no_space_message
 from model.metrics import HORIZONS_S, horizon_steps
 from model.recipe import (
     DEFAULT_RECIPE,
@@ -190,10 +190,8 @@ def run_training(opts: TrainOptions, console: Any = None) -> TrainResult:
             for tmp in s.run.glob("*.tmp"):  # a checkpoint or table cut short
                 tmp.unlink(missing_ok=True)
             done = len(s.state.history)
-            raise ModelError(
-                f"no space left on device writing {s.run}; free some and the same command"
-                f" resumes after epoch {done}"
-            ) from None
+            then = f"free some and the same command resumes after epoch {done}"
+            raise ModelError(no_space_message(s.run, then)) from None
         except KeyboardInterrupt:
             done = len(s.state.history)
             raise Interrupted(

@@ -88,7 +88,7 @@ def one_line_no_space(result, output: Path) -> str:
     assert len(lines) == 1, result.stderr
     assert re.search(NO_SPACE, lines[0]), lines[0]
     assert str(output) in lines[0], lines[0]
-    assert re.search(r"free\b", lines[0]), lines[0]  # the space free, where it is known
+    assert re.search(r"[\d.,]+ (bytes|KB|MB|GB) free\b", lines[0]), lines[0]  # the space left
     assert "Traceback" not in result.output
     return lines[0]
 
