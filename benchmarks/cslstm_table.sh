@@ -8,16 +8,16 @@
 # Every model trains with this project's recipe (`--recipe default`: standardised, offset
 # from constant velocity, one-cycle; the CS-LSTM variants on their likelihood), and
 # CS-LSTM(M) once more with the release's schedule (`--recipe released`).
-# Sizes (environment): MINUTES per recording (default 0.2: 29,000 training samples), EPOCHS
-# of every run (default 3; the released schedule keeps its share: 1 of MSE, 2 of NLL), SEEDS
+# Sizes (environment): MINUTES per recording (default 0.5: 89,887 training samples), EPOCHS
+# of every run (default 2; the released schedule keeps its share: 1 of MSE, 1 of NLL), SEEDS
 # of CS-LSTM(M) and GR (default "0 1 2"), JOBS at once (default 2). docs/cslstm-experiment.md
 # says why these sizes. Each run's log is in OUT/logs/; a finished run folder is resumed
 # (so left as it is), not retrained.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-bench-out/cslstm-table}
-MINUTES=${MINUTES:-0.2}
-EPOCHS=${EPOCHS:-3}
+MINUTES=${MINUTES:-0.5}
+EPOCHS=${EPOCHS:-2}
 SEEDS=${SEEDS:-"0 1 2"}
 JOBS=${JOBS:-2}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
