@@ -25,7 +25,7 @@ int_tracks_smoothed as not materialized (
 segments_numbered as (
     select
         stg_segments.segment,
-        row_number() over (order by stg_segments.segment) as segment_key
+        row_number() over (order by stg_segments.segment)::integer as segment_key
     from stg_segments
     where stg_segments.is_built
 ),

@@ -6,7 +6,10 @@
 -- when its run has the frames just before and after it. On interior rows
 --   speed_fps = (y[f+1] - y[f-1]) / (2 dt),  accel_fps2 = (y[f+1] - 2 y[f] + y[f-1]) / dt^2
 -- and null elsewhere. previous_lane_id is null on a run's first row.
--- inspected as: view
+-- A view: int_quality_checks reads it once (one window pass along each vehicle, on
+-- integer keys; the text columns it does not read are never carried through the sort),
+-- and int_quality_accelerations only when the plot asks for it.
+-- materialised as: view
 -- task: stp, mtp, cslstm
 -- parameters: none
 with

@@ -11,6 +11,9 @@
 -- Over lane changes (a row whose lane differs from its run's previous row): lane_flicker,
 -- a change after which the run is back in the lane it left within
 -- $quality_flicker_frames frames (a row of the run at frame f + 1 .. f + that, in it).
+-- Two passes over the rows, neither kept as a table: one along each vehicle
+-- (int_quality_rows, counted in one group-by that also lists the few lane changes) and
+-- one along each lane at each frame (the overlaps).
 -- task: stp, mtp, cslstm
 -- parameters: $quality_max_accel_mps2, $quality_max_speed_gap_fps, $quality_flicker_frames
 with
@@ -23,10 +26,30 @@ int_quality_rows as not materialized (
     select * from int_quality_rows
 ),
 
+stg_segments as not materialized (
+    select * from stg_segments
+),
+
+segments_numbered as (
+    -- numbered as in int_quality_positions, so that the passes below carry integers only
+    select
+        stg_segments.segment,
+        row_number() over (order by stg_segments.segment)::integer as segment_key
+    from stg_segments
+    where stg_segments.is_built
+),
+
+names as (
+    select
+        segments_numbered.*,
+        positions.positions,
+        positions.positions_key
+    from segments_numbered
+    cross join (values ('raw', 0), ('smoothed', 1)) as positions (positions, positions_key)
+),
+
 row_checks as (
     select
-        int_quality_rows.segment,
-        int_quality_rows.positions,
         int_quality_rows.segment_key,
         int_quality_rows.positions_key,
         count(*) as rows,
@@ -38,9 +61,19 @@ row_checks as (
         count(*) filter (
             where abs(int_quality_rows.v_vel - int_quality_rows.speed_fps)
             > $quality_max_speed_gap_fps
-        ) as speed_disagreement
+        ) as speed_disagreement,
+        -- the lane changes, listed here so that the rows are read once
+        list({
+            'vehicle_id': int_quality_rows.vehicle_id,
+            'run_key': int_quality_rows.run_key,
+            'frame_id': int_quality_rows.frame_id,
+            'lane_id': int_quality_rows.lane_id,
+            'previous_lane_id': int_quality_rows.previous_lane_id
+        }) filter (
+            where int_quality_rows.lane_id <> int_quality_rows.previous_lane_id
+        ) as changes
     from int_quality_rows
-    group by all
+    group by int_quality_rows.segment_key, int_quality_rows.positions_key
 ),
 
 places_ahead as (
@@ -65,83 +98,65 @@ places_ahead as (
     )
 ),
 
-overlap_alone as (
-    -- a row sharing its local_y with no other: the next row is the one ahead
+places_tied as (
     select
-        places_ahead.segment_key,
-        places_ahead.positions_key,
-        count(*) filter (
-            where places_ahead.local_y_next - places_ahead.v_length_next < places_ahead.local_y
-        ) as overlap
+        places_ahead.*,
+        coalesce(
+            places_ahead.local_y_behind = places_ahead.local_y
+            or places_ahead.local_y_next = places_ahead.local_y,
+            false
+        ) as is_tied
     from places_ahead
-    where
-        places_ahead.local_y_behind is distinct from places_ahead.local_y
-        and places_ahead.local_y_next is distinct from places_ahead.local_y
-    group by all
 ),
 
-overlap_tied as (
-    -- rows sharing a local_y (rare): all take the row after the last of them
+place_overlaps as (
+    -- a row sharing its local_y with no other: the next row is the one ahead, and all such
+    -- rows of a recording form one group; rows sharing a local_y (rare) form a group of
+    -- their own, in which only the last has a next row above them: all take that row
     select
-        places_ahead.segment_key,
-        places_ahead.positions_key,
-        places_ahead.frame_id,
-        places_ahead.lane_id,
-        places_ahead.local_y,
+        places_tied.segment_key,
+        places_tied.positions_key,
+        places_tied.is_tied,
+        case when places_tied.is_tied then places_tied.frame_id end as tied_frame_id,
+        case when places_tied.is_tied then places_tied.lane_id end as tied_lane_id,
+        case when places_tied.is_tied then places_tied.local_y end as tied_local_y,
         count(*) as rows_here,
-        bool_or(
-            places_ahead.local_y_next > places_ahead.local_y
-            and places_ahead.local_y_next - places_ahead.v_length_next < places_ahead.local_y
-        ) as is_overlap
-    from places_ahead
-    where
-        places_ahead.local_y_behind = places_ahead.local_y
-        or places_ahead.local_y_next = places_ahead.local_y
-    group by all
-),
-
-overlap_tied_counts as (
-    select
-        overlap_tied.segment_key,
-        overlap_tied.positions_key,
-        sum(overlap_tied.rows_here) filter (where overlap_tied.is_overlap) as overlap
-    from overlap_tied
+        count(*) filter (
+            where places_tied.local_y_next > places_tied.local_y
+            and places_tied.local_y_next - places_tied.v_length_next < places_tied.local_y
+        ) as overlapping
+    from places_tied
     group by all
 ),
 
 row_overlaps as (
     select
-        overlap_counts.segment_key,
-        overlap_counts.positions_key,
-        sum(overlap_counts.overlap) as overlap
-    from (
-        select * from overlap_alone
-        union all
-        select * from overlap_tied_counts
-    ) as overlap_counts
+        place_overlaps.segment_key,
+        place_overlaps.positions_key,
+        sum(
+            case
+                when not place_overlaps.is_tied then place_overlaps.overlapping
+                when place_overlaps.overlapping > 0 then place_overlaps.rows_here
+                else 0
+            end
+        ) as overlap
+    from place_overlaps
     group by all
 ),
 
 lane_changes as (
     select
-        int_quality_rows.positions,
-        int_quality_rows.positions_key,
-        int_quality_rows.segment_key,
-        int_quality_rows.segment,
-        int_quality_rows.vehicle_id,
-        int_quality_rows.run_key,
-        int_quality_rows.frame_id,
-        int_quality_rows.lane_id,
-        int_quality_rows.previous_lane_id
-    from int_quality_rows
-    where int_quality_rows.lane_id <> int_quality_rows.previous_lane_id
+        row_checks.segment_key,
+        row_checks.positions_key,
+        unnest(row_checks.changes, recursive := true)
+    from row_checks
 ),
 
 flickers as (
     -- back in the lane it left: a later change of the same run into that lane
     select
-        lane_changes.positions,
-        lane_changes.segment,
+        lane_changes.segment_key,
+        lane_changes.positions_key,
         lane_changes.vehicle_id,
         lane_changes.frame_id
     from lane_changes
@@ -157,14 +172,14 @@ flickers as (
 
 lane_checks as (
     select
-        lane_changes.segment,
-        lane_changes.positions,
+        lane_changes.segment_key,
+        lane_changes.positions_key,
         count(*) as lane_changes,
         count(flickers.frame_id) as lane_flicker
     from lane_changes
     left join flickers
-        on lane_changes.positions = flickers.positions
-        and lane_changes.segment = flickers.segment
+        on lane_changes.segment_key = flickers.segment_key
+        and lane_changes.positions_key = flickers.positions_key
         and lane_changes.vehicle_id = flickers.vehicle_id
         and lane_changes.frame_id = flickers.frame_id
     group by all
@@ -172,8 +187,8 @@ lane_checks as (
 
 checks as (
     select
-        row_checks.segment,
-        row_checks.positions,
+        names.segment,
+        names.positions,
         row_checks.rows,
         row_checks.interior_rows,
         coalesce(lane_checks.lane_changes, 0) as lane_changes,
@@ -183,12 +198,15 @@ checks as (
         coalesce(row_overlaps.overlap, 0) as overlap,
         coalesce(lane_checks.lane_flicker, 0) as lane_flicker
     from row_checks
+    inner join names
+        on row_checks.segment_key = names.segment_key
+        and row_checks.positions_key = names.positions_key
     left join row_overlaps
         on row_checks.segment_key = row_overlaps.segment_key
         and row_checks.positions_key = row_overlaps.positions_key
     left join lane_checks
-        on row_checks.segment = lane_checks.segment
-        and row_checks.positions = lane_checks.positions
+        on row_checks.segment_key = lane_checks.segment_key
+        and row_checks.positions_key = lane_checks.positions_key
 )
 
 select * from checks
