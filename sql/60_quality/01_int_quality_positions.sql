@@ -48,24 +48,21 @@ raw_rows as (
 ),
 
 smoothed_rows as (
+    -- int_tracks_smoothed carries the ingested lanes, lengths and speeds: no join back
     select
         'smoothed' as positions,
         1 as positions_key,
         segments_numbered.segment_key,
-        stg_tracks.segment,
-        stg_tracks.vehicle_id,
-        stg_tracks.frame_id,
-        stg_tracks.lane_id,
+        int_tracks_smoothed.segment,
+        int_tracks_smoothed.vehicle_id,
+        int_tracks_smoothed.frame_id,
+        int_tracks_smoothed.lane_id,
         int_tracks_smoothed.local_y,
-        stg_tracks.v_length,
-        stg_tracks.v_vel
+        int_tracks_smoothed.v_length,
+        int_tracks_smoothed.v_vel
     from int_tracks_smoothed
-    inner join stg_tracks
-        on int_tracks_smoothed.segment = stg_tracks.segment
-        and int_tracks_smoothed.vehicle_id = stg_tracks.vehicle_id
-        and int_tracks_smoothed.frame_id = stg_tracks.frame_id
     inner join segments_numbered
-        on stg_tracks.segment = segments_numbered.segment
+        on int_tracks_smoothed.segment = segments_numbered.segment
 )
 
 select * from raw_rows

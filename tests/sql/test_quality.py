@@ -168,11 +168,12 @@ def test_thresholds_are_bound_by_name() -> None:
 
 
 def _smoothing_rows() -> dict[str, np.ndarray]:
-    """Runs of 1, 2, 5, 31 and 200 rows, a run broken by a frame gap, a reused id."""
+    """Runs of 1, 2, 5, 31, 200 and 3,000 rows (the last longer than the SQL's chunks of
+    weights at 0.1 s and 0.5 s), a run broken by a frame gap, a reused id."""
     rng = np.random.default_rng(11)
     parts = [
         _vehicle(SEGMENT, vid, np.arange(10, 10 + n), 100.0 * vid, 40.0, 2, rng, 0.5)
-        for vid, n in ((1, 1), (2, 2), (3, 5), (4, 31), (5, 200))
+        for vid, n in ((1, 1), (2, 2), (3, 5), (4, 31), (5, 200), (8, 3000))
     ]
     gap = np.concatenate([np.arange(0, 20), np.arange(22, 70)])
     parts.append(_vehicle(SEGMENT, 6, gap, 50.0, 30.0, 3, rng, 0.5))
