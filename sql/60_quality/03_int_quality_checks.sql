@@ -77,7 +77,10 @@ row_checks as (
 ),
 
 places_ahead as (
-    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id)
+    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id).
+    -- Frames below 2^21 and lanes below 2^10 (every NGSIM recording's) are sorted on one
+    -- integer, the place packed into 63 bits: a window sorts that narrow key about twice
+    -- as fast as the four columns, which sort the places of any other row.
     select
         int_quality_positions.positions_key,
         int_quality_positions.segment_key,
@@ -88,6 +91,37 @@ places_ahead as (
         lead(int_quality_positions.local_y) over by_place as local_y_next,
         lead(int_quality_positions.v_length) over by_place as v_length_next
     from int_quality_positions
+    where
+        int_quality_positions.frame_id between 0 and 2097151
+        and int_quality_positions.lane_id between 0 and 1023
+    window by_place as (
+        partition by
+            (
+                (
+                    int_quality_positions.segment_key::bigint * 2
+                    + int_quality_positions.positions_key
+                )
+                * 2097152
+                + int_quality_positions.frame_id
+            )
+            * 1024
+            + int_quality_positions.lane_id
+        order by int_quality_positions.local_y, int_quality_positions.vehicle_id
+    )
+    union all
+    select
+        int_quality_positions.positions_key,
+        int_quality_positions.segment_key,
+        int_quality_positions.frame_id,
+        int_quality_positions.lane_id,
+        int_quality_positions.local_y,
+        lag(int_quality_positions.local_y) over by_place as local_y_behind,
+        lead(int_quality_positions.local_y) over by_place as local_y_next,
+        lead(int_quality_positions.v_length) over by_place as v_length_next
+    from int_quality_positions
+    where
+        int_quality_positions.frame_id not between 0 and 2097151
+        or int_quality_positions.lane_id not between 0 and 1023
     window by_place as (
         partition by
             int_quality_positions.positions_key,

@@ -115,6 +115,20 @@ def test_tied_rows_take_the_row_after_them() -> None:
     assert _sql_counts(con)[SEGMENT]["overlap"] == (12, 36)
 
 
+def test_places_beyond_the_packed_range_are_checked_alike() -> None:
+    # the overlaps sort frames below 2^21 and lanes below 2^10 on one packed integer and
+    # any other place on its four columns: the counts must not depend on which
+    rows = planted_recordings()
+    other = rows["segment"] == OTHER
+    rows["frame_id"] = np.where(other, rows["frame_id"] + 3_000_000, rows["frame_id"])
+    far_lane = rows["vehicle_id"] >= 109  # the tied places of lane 7
+    rows["lane_id"] = np.where(far_lane, rows["lane_id"] + 5000, rows["lane_id"])
+    con = run_sql_pipeline(tracks_frame(rows))
+    expected = ref.checks(rows)
+    assert expected == ref.checks(planted_recordings())
+    assert _sql_counts(con) == expected
+
+
 def _sql_counts(con, positions: str = "raw") -> dict[str, dict[str, tuple[int, int]]]:
     section = sections_from_rows(check_rows(con))[
         "quality" if positions == "raw" else "quality_smoothed"
