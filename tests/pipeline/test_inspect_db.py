@@ -59,11 +59,7 @@ def test_old_names_are_views_with_the_new_relations_rows(build_dir) -> None:
 
 def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
     as_views = [r for r in pipeline_relations("stp") if r.is_inspected_as_view]
-    assert [r.name for r in as_views] == [
-        "int_tracks_ordered",
-        "int_stp_track_rows",
-        "int_quality_rows",
-    ]
+    assert [r.name for r in as_views] == ["int_tracks_ordered", "int_stp_track_rows"]
     con = duckdb.connect(str(build_dir / INSPECT_DB_NAME), read_only=True)
     try:
         kinds = dict(
@@ -71,6 +67,9 @@ def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
         )
         assert kinds["int_tracks_ordered"] == "VIEW"
         assert kinds["int_stp_track_rows"] == "VIEW"
+        # never tables in the build either: the report's rows and the plot's histogram
+        assert kinds["int_quality_rows"] == "VIEW"
+        assert kinds["int_quality_accelerations"] == "VIEW"
         assert kinds["tracks"] == "BASE TABLE"
         # recompute the relations as tables in memory from the stored inputs
         memory = duckdb.connect()
