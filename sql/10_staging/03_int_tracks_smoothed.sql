@@ -206,22 +206,45 @@ tracks_near_chunk_ends as (
 ),
 
 straddling_smoothed as (
+    -- summed in the window's order (lists), so that the bytes do not depend on threads
     select
         tracks_straddling.segment_key,
         tracks_straddling.vehicle_id,
         tracks_straddling.frame_id,
         tracks_straddling.local_x
-        + sum(
-            (near.local_x - tracks_straddling.local_x)
-            * exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+        + list_dot_product(
+            list(
+                near.local_x - tracks_straddling.local_x
+                order by tracks_straddling.offset_rows
+            ),
+            list(
+                exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+                order by tracks_straddling.offset_rows
+            )
         )
-        / sum(exp(-abs(tracks_straddling.offset_rows) / kernel.delta)) as local_x,
+        / list_sum(
+            list(
+                exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+                order by tracks_straddling.offset_rows
+            )
+        ) as local_x,
         tracks_straddling.local_y
-        + sum(
-            (near.local_y - tracks_straddling.local_y)
-            * exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+        + list_dot_product(
+            list(
+                near.local_y - tracks_straddling.local_y
+                order by tracks_straddling.offset_rows
+            ),
+            list(
+                exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+                order by tracks_straddling.offset_rows
+            )
         )
-        / sum(exp(-abs(tracks_straddling.offset_rows) / kernel.delta)) as local_y
+        / list_sum(
+            list(
+                exp(-abs(tracks_straddling.offset_rows) / kernel.delta)
+                order by tracks_straddling.offset_rows
+            )
+        ) as local_y
     from tracks_straddling
     inner join tracks_near_chunk_ends as near
         on tracks_straddling.segment_key = near.segment_key

@@ -76,39 +76,44 @@ row_checks as (
     group by int_quality_rows.segment_key, int_quality_rows.positions_key
 ),
 
-places_ahead as (
-    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id).
-    -- Frames below 2^21 and lanes below 2^10 (every NGSIM recording's) are sorted on one
-    -- integer, the place packed into 63 bits: a window sorts that narrow key about twice
-    -- as fast as the four columns, which sort the places of any other row.
+places_packed as (
+    -- frames below 2^21 and lanes below 2^10 (every NGSIM recording's): the place packed
+    -- into 63 bits, which a window sorts about twice as fast as the four columns
     select
-        int_quality_positions.positions_key,
-        int_quality_positions.segment_key,
-        int_quality_positions.frame_id,
-        int_quality_positions.lane_id,
-        int_quality_positions.local_y,
-        lag(int_quality_positions.local_y) over by_place as local_y_behind,
-        lead(int_quality_positions.local_y) over by_place as local_y_next,
-        lead(int_quality_positions.v_length) over by_place as v_length_next
+        int_quality_positions.*,
+        (
+            (int_quality_positions.segment_key::bigint * 2 + int_quality_positions.positions_key)
+            * 2097152
+            + int_quality_positions.frame_id
+        )
+        * 1024
+        + int_quality_positions.lane_id as place_key
     from int_quality_positions
     where
         int_quality_positions.frame_id between 0 and 2097151
         and int_quality_positions.lane_id between 0 and 1023
+),
+
+places_packed_ahead as (
+    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id)
+    select
+        places_packed.positions_key,
+        places_packed.segment_key,
+        places_packed.frame_id,
+        places_packed.lane_id,
+        places_packed.local_y,
+        lag(places_packed.local_y) over by_place as local_y_behind,
+        lead(places_packed.local_y) over by_place as local_y_next,
+        lead(places_packed.v_length) over by_place as v_length_next
+    from places_packed
     window by_place as (
-        partition by
-            (
-                (
-                    int_quality_positions.segment_key::bigint * 2
-                    + int_quality_positions.positions_key
-                )
-                * 2097152
-                + int_quality_positions.frame_id
-            )
-            * 1024
-            + int_quality_positions.lane_id
-        order by int_quality_positions.local_y, int_quality_positions.vehicle_id
+        partition by places_packed.place_key
+        order by places_packed.local_y, places_packed.vehicle_id
     )
-    union all
+),
+
+places_other_ahead as (
+    -- the same for the places of other frames and lanes, sorted on their four columns
     select
         int_quality_positions.positions_key,
         int_quality_positions.segment_key,
@@ -130,6 +135,12 @@ places_ahead as (
             int_quality_positions.lane_id
         order by int_quality_positions.local_y, int_quality_positions.vehicle_id
     )
+),
+
+places_ahead as (
+    select * from places_packed_ahead
+    union all
+    select * from places_other_ahead
 ),
 
 places_tied as (
@@ -178,12 +189,24 @@ row_overlaps as (
     group by all
 ),
 
-lane_changes as (
+lane_changes_listed as (
     select
         row_checks.segment_key,
         row_checks.positions_key,
-        unnest(row_checks.changes, recursive := true)
+        unnest(row_checks.changes) as change
     from row_checks
+),
+
+lane_changes as (
+    select
+        lane_changes_listed.segment_key,
+        lane_changes_listed.positions_key,
+        lane_changes_listed.change.vehicle_id,
+        lane_changes_listed.change.run_key,
+        lane_changes_listed.change.frame_id,
+        lane_changes_listed.change.lane_id,
+        lane_changes_listed.change.previous_lane_id
+    from lane_changes_listed
 ),
 
 flickers as (
