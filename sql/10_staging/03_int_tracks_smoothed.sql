@@ -56,7 +56,8 @@ segments_numbered as (
     where stg_segments.is_built
 ),
 
-tracks_stepped as (
+tracks_stepped as materialized (
+    -- read by three: kept once rather than sorted three times
     select
         segments_numbered.segment_key,
         stg_tracks.vehicle_id,
@@ -95,7 +96,8 @@ run_bounds as (
     group by all
 ),
 
-tracks_reached as (
+tracks_reached as not materialized (
+    -- recomputed where read (a join with few rows) rather than kept
     select
         tracks_stepped.*,
         least(
