@@ -56,8 +56,7 @@ segments_numbered as (
     where stg_segments.is_built
 ),
 
-tracks_stepped as materialized (
-    -- read by three: kept once rather than sorted three times
+tracks_stepped as (
     select
         segments_numbered.segment_key,
         stg_tracks.vehicle_id,
