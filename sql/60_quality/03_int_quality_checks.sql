@@ -95,12 +95,14 @@ places_packed as (
 ),
 
 places_packed_ahead as (
-    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id)
+    -- each row with the next row up its lane at its frame (ties in local_y by vehicle_id);
+    -- only the packed place goes through the sort, the keys are read back from it
     select
-        places_packed.positions_key,
-        places_packed.segment_key,
-        places_packed.frame_id,
-        places_packed.lane_id,
+        (places_packed.place_key // 4294967296)::integer as segment_key,
+        ((places_packed.place_key // 2147483648) % 2)::integer as positions_key,
+        places_packed.place_key,
+        null::integer as frame_id,
+        null::integer as lane_id,
         places_packed.local_y,
         lag(places_packed.local_y) over by_place as local_y_behind,
         lead(places_packed.local_y) over by_place as local_y_next,
@@ -115,8 +117,9 @@ places_packed_ahead as (
 places_other_ahead as (
     -- the same for the places of other frames and lanes, sorted on their four columns
     select
-        int_quality_positions.positions_key,
         int_quality_positions.segment_key,
+        int_quality_positions.positions_key,
+        null::bigint as place_key,
         int_quality_positions.frame_id,
         int_quality_positions.lane_id,
         int_quality_positions.local_y,
@@ -162,6 +165,7 @@ place_overlaps as (
         places_tied.segment_key,
         places_tied.positions_key,
         places_tied.is_tied,
+        case when places_tied.is_tied then places_tied.place_key end as tied_place_key,
         case when places_tied.is_tied then places_tied.frame_id end as tied_frame_id,
         case when places_tied.is_tied then places_tied.lane_id end as tied_lane_id,
         case when places_tied.is_tied then places_tied.local_y end as tied_local_y,
