@@ -4,6 +4,7 @@
 -- one row per (segment, positions, accel_bin): the interior rows whose acceleration x
 -- 0.3048 lies in [accel_bin x 0.05, (accel_bin + 1) x 0.05) m/s^2 (0.05: the picture's
 -- resolution, not a rule).
+-- A view: computed when the plot reads it, so that a build does not pay for it.
 -- materialised as: view
 -- task: stp, mtp, cslstm
 -- parameters: none
