@@ -115,6 +115,20 @@ def test_tied_rows_take_the_row_after_them() -> None:
     assert _sql_counts(con)[SEGMENT]["overlap"] == (12, 36)
 
 
+def test_places_beyond_the_packed_range_are_checked_alike() -> None:
+    # the overlaps sort frames below 2^21 and lanes below 2^10 on one packed integer and
+    # any other place on its four columns: the counts must not depend on which
+    rows = planted_recordings()
+    other = rows["segment"] == OTHER
+    rows["frame_id"] = np.where(other, rows["frame_id"] + 3_000_000, rows["frame_id"])
+    far_lane = rows["vehicle_id"] >= 109  # the tied places of lane 7
+    rows["lane_id"] = np.where(far_lane, rows["lane_id"] + 5000, rows["lane_id"])
+    con = run_sql_pipeline(tracks_frame(rows))
+    expected = ref.checks(rows)
+    assert expected == ref.checks(planted_recordings())
+    assert _sql_counts(con) == expected
+
+
 def _sql_counts(con, positions: str = "raw") -> dict[str, dict[str, tuple[int, int]]]:
     section = sections_from_rows(check_rows(con))[
         "quality" if positions == "raw" else "quality_smoothed"
@@ -168,11 +182,12 @@ def test_thresholds_are_bound_by_name() -> None:
 
 
 def _smoothing_rows() -> dict[str, np.ndarray]:
-    """Runs of 1, 2, 5, 31 and 200 rows, a run broken by a frame gap, a reused id."""
+    """Runs of 1, 2, 5, 31, 200 and 3,000 rows (the last longer than the SQL's chunks of
+    weights at 0.1 s and 0.5 s), a run broken by a frame gap, a reused id."""
     rng = np.random.default_rng(11)
     parts = [
         _vehicle(SEGMENT, vid, np.arange(10, 10 + n), 100.0 * vid, 40.0, 2, rng, 0.5)
-        for vid, n in ((1, 1), (2, 2), (3, 5), (4, 31), (5, 200))
+        for vid, n in ((1, 1), (2, 2), (3, 5), (4, 31), (5, 200), (8, 3000))
     ]
     gap = np.concatenate([np.arange(0, 20), np.arange(22, 70)])
     parts.append(_vehicle(SEGMENT, 6, gap, 50.0, 30.0, 3, rng, 0.5))
