@@ -424,6 +424,6 @@ def test_training_on_small_row_groups_equals_one_row_group(
     # the evaluation of one set of weights on both layouts
     run = train(build, tmp_path / "run", epochs=1, batch_size=16).run
     a = evaluate([run], build, batch_size=16)
-    b = evaluate([run], small_groups, batch_size=16)
+    b = evaluate([run], small_groups, batch_size=16, other_build=True)  # same rows, other files
     assert a.results[0].rmse_m == pytest.approx(b.results[0].rmse_m, rel=1e-6)
     assert a.num_targets == b.num_targets

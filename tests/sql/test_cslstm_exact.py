@@ -17,7 +17,7 @@ from ngsim_pipeline.errors import NgsimError
 from ngsim_pipeline.params import CSLSTM_PRESET, PAPER_PRESET
 from ngsim_pipeline.shards import build_files
 from ngsim_pipeline.synth import synthesize
-from ngsim_pipeline.tasks.cslstm.export import MAT_FILES, export_cslstm_mat
+from ngsim_pipeline.tasks.cslstm.export import EXPORT_RECORD, MAT_FILES, export_cslstm_mat
 from tests.support.cslstm_loader_port import MatSplit
 from tests.support.reference.cslstm_reference import SPLITS, build_reference
 
@@ -157,7 +157,8 @@ def test_export_refuses_to_overwrite_without_force(built, tmp_path) -> None:
         export_cslstm_mat(out, target)
     export_cslstm_mat(out, target, force=True)
     assert (target / "ValSet.mat").read_bytes() == before
-    assert sorted(p.name for p in target.iterdir()) == sorted(MAT_FILES.values())
+    # the three .mat files and the record that marks the folder as an export (for --force)
+    assert sorted(p.name for p in target.iterdir()) == sorted([*MAT_FILES.values(), EXPORT_RECORD])
 
 
 def test_export_refuses_a_build_of_another_task(tmp_path) -> None:

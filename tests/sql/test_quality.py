@@ -30,6 +30,8 @@ def tracks_frame(rows: dict[str, np.ndarray]) -> pl.DataFrame:
             data[name] = list(rows[name])
         elif name == "location":
             data[name] = ["us-101"] * n
+        elif name == "global_time":  # whole milliseconds, 100 apart per frame, as NGSIM's
+            data[name] = [1_118_846_978_500 + 100 * int(f) for f in rows["frame_id"]]
         else:
             data[name] = [0] * n if kind != "DOUBLE" else [0.0] * n
     data["total_frames"] = [1] * n

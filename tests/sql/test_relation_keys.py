@@ -80,6 +80,8 @@ def _rows_and_duplicates(
 @pytest.mark.parametrize("task", TASKS)
 def test_each_relation_is_unique_on_its_header_key(task, raw_recording, tmp_path) -> None:
     params = PRESET_OF[task].replace(val_size=0.2) if task == "stp" else PRESET_OF[task]
+    # smoothed, so that int_tracks_smoothed holds rows too (it is empty when smoothing is off)
+    params = params.replace(smoothing="sema")
     out = tmp_path / task
     build([raw_recording], out, params=params, progress=False)
     con = duckdb.connect(str(out / INSPECT_DB_NAME), read_only=True)
