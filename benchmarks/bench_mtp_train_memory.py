@@ -32,7 +32,7 @@ from pathlib import Path
 from _measure import in_child
 from bench_build import make_inputs
 
-#: Samples of the 15-minute synthetic MTP build (README, Multi-trajectory prediction).
+#: Samples of the 15-minute synthetic MTP build (docs/models.md, Table II).
 FULL_BUILD_SAMPLES = 981_329
 
 IMPORTS = """

@@ -73,13 +73,13 @@ def main(
             console.print(
                 f"GR is below constant velocity at every horizon after {epochs} epochs "
                 "(the default recipe; `--recipe paper`, the paper's Adam at 1e-3 on raw feet, "
-                "needs far more: README, Training recipes)."
+                "needs far more: docs/models.md, Training recipes)."
             )
         else:
             console.print(
                 f"[yellow]note:[/] after {epochs} epochs on a {minutes:g}-minute recording GR "
                 f"is not yet below constant velocity at {', '.join(f'{h} s' for h in behind)}:"
-                " too few samples or epochs; raise --minutes or --epochs (README, Table I)."
+                " too few samples or epochs; raise --minutes or --epochs (docs/models.md, Table I)."
             )
 
         console.rule("5/5 ngsim plot: Fig. 2 boxes, Fig. 3 scenes, training curves")

@@ -4,7 +4,7 @@ A recipe decides how a task's network is trained, not what it is: the layers sta
 paper's. ``paper`` is Adam at 1e-3 on raw feet with the task's loss (the released code).
 ``released`` is the CS-LSTM release's schedule: ``paper`` with 5 of its 8 epochs on the
 task's pre-training loss (the mean squared error before the likelihood), batch 128.
-``default`` is what trained best when measured (README, "Training recipes"):
+``default`` is what trained best when measured (docs/models.md, "Training recipes"):
 
 - **standardised** inputs and outputs: history points enter as
   :math:`(p - \mu) / \sigma` per coordinate and the network's output is scaled by the
