@@ -13,7 +13,8 @@ the options, :func:`_prepare` the run (data, loaders, network, optimiser, resume
 :func:`model.train_steps.validate`) and :func:`model.train_steps.checkpoint`. The places a
 run on several processes hooks into are all in :mod:`model.train_steps`: ``make_loaders``
 (where the loaders are made), ``make_network`` (where the network is wrapped) and
-``writes`` (the one test every file write of the run folder passes).
+``writes`` (the one test every file write of the run folder passes). (A little over 300
+lines: the options, the recorded config and the order of the steps, each documented here.)
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Every rule of docs/selection.md as one named parameter; the defaults are the paper's preset.
 
 The field names are the ``$names`` bound into ``sql/``: a test checks that every
-``$name`` a SQL file uses is a field here, so no threshold lives anywhere else.
+``$name`` a SQL file uses is a field here, so no threshold lives anywhere else. (Over 300
+lines on purpose: every rule of every task is one commented field in this one place.)
 """
 
 from __future__ import annotations

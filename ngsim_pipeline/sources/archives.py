@@ -15,7 +15,8 @@ it is attempted, so they are not ``BuildParams`` fields and are not in the manif
 defaults fit NGSIM's largest files with room to spare (the combined CSV is about 1.5 GB; its
 text, and the per-segment files, compress 3 to 10-fold). ``ZipLimits`` is the parameter of
 ``expand``; where the caller gives none, the environment variables named in ``ENV_*`` raise
-or lower them, and a refusal says which one to set.
+or lower them, and a refusal says which one to set. (A little over 300 lines: the stream
+sniffing, the limits and the member naming are one walk over a zip and read best together.)
 """
 
 from __future__ import annotations

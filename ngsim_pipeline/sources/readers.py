@@ -4,7 +4,8 @@ Rows land in ``_ingest_rows`` in input order (DuckDB keeps insertion order), so 
 ``rowid`` is the input-order key that the conflict rule needs. DuckDB's reader parses every
 canonical column as DOUBLE, because its integer cast rounds ``1.5`` to ``2``; the same pass
 checks each row (column ``_bad``) and casts the integer columns. Only for a bad row does
-Python read the file, to report that one line.
+Python read the file, to report that one line. (A little over 300 lines: each reader's
+refusals sit beside the reader whose columns they name.)
 """
 
 from __future__ import annotations
