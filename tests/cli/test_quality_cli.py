@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from ngsim_pipeline.shards import shard_paths
-from tests.sql.test_quality import SEGMENT, planted_recordings, tracks_frame
+from tests.support.quality_cases import SEGMENT, planted_recordings, tracks_frame
 from tests.support.reference import quality_reference as ref
 from tests.support.segment_files import write_segment_csv
 
