@@ -87,6 +87,20 @@ def short(digest: dict[str, Any]) -> str:
     return str(digest.get("sha256", "?"))[:SHORT]
 
 
+def build_identity(run: Path, config: dict[str, Any]) -> tuple[str, ...]:
+    """What names the build a run was trained on: runs of one table must share it.
+
+    The run's ``build_digest`` (manifest parameters and shard hashes) when it records one;
+    otherwise the build's recorded path and the sha256 of its ``manifest.json``.
+    """
+    digest = config.get("build_digest")
+    if isinstance(digest, dict) and digest.get("sha256"):
+        return ("digest", str(digest["sha256"]))
+    # the recorded path, not the folder found now: a run's identity never depends on the disk
+    path = config.get("data_absolute") or str((run / config.get("data", "")).resolve())
+    return ("path", str(path), str(config.get("data_manifest_sha256", "")))
+
+
 def check_build_digest(
     run: StrPath,
     recorded: Any,

@@ -13,7 +13,7 @@ from typing import Any
 
 import torch
 
-from model.build_digest import build_digest, check_build_digest
+from model.build_digest import build_digest, build_identity, check_build_digest
 from model.checkpoints import load_checkpoint
 from model.device import resolve_device
 from model.errors import ModelError
@@ -45,20 +45,6 @@ def load_run(run: StrPath, device: torch.device | None = None) -> tuple[torch.nn
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"{run / 'best.pt'}: cannot load ({first})") from None
     return net.to(device or "cpu"), {**config, "best_epoch": int(state["epoch"])}
-
-
-def build_identity(run: Path, config: dict[str, Any]) -> tuple[str, ...]:
-    """What names the build a run was trained on: runs of one table must share it.
-
-    The run's ``build_digest`` (manifest parameters and shard hashes) when it records one;
-    otherwise the build's recorded path and the sha256 of its ``manifest.json``.
-    """
-    digest = config.get("build_digest")
-    if isinstance(digest, dict) and digest.get("sha256"):
-        return ("digest", str(digest["sha256"]))
-    # the recorded path, not the folder found now: a run's identity never depends on the disk
-    path = config.get("data_absolute") or str((run / config.get("data", "")).resolve())
-    return ("path", str(path), str(config.get("data_manifest_sha256", "")))
 
 
 def _finished_config(run: Path) -> dict[str, Any]:
