@@ -32,7 +32,7 @@ from ngsim_pipeline.build import build
 from ngsim_pipeline.params import PRESETS
 from ngsim_pipeline.sql_files import pipeline_relations
 params = PRESETS[{preset!r}].with_overrides({overrides!r})
-smoothing = {{'int_tracks_smoothed', 'int_tracks_positioned'}}
+smoothing = {{'int_smoothing_kernel', 'int_tracks_smoothed', 'int_tracks_positioned'}}
 layers = {{r.name: 'smoothing' if r.name in smoothing else r.layer
           for r in pipeline_relations(params.task)}}
 started = time.perf_counter()

@@ -12,12 +12,9 @@ int_tracks_positioned as not materialized (
     select * from int_tracks_positioned
 ),
 
-stg_segments as not materialized (
-    select * from stg_segments
-),
-
 tracks_built as (
-    -- the columns the selection and the arrays read; the rest stay in int_tracks_positioned
+    -- the columns the selection and the arrays read, of the built segments (all that
+    -- int_tracks_positioned holds)
     select
         int_tracks_positioned.segment,
         int_tracks_positioned.vehicle_id,
@@ -30,9 +27,6 @@ tracks_built as (
         int_tracks_positioned.v_length,
         int_tracks_positioned.v_width
     from int_tracks_positioned
-    semi join stg_segments
-        on int_tracks_positioned.segment = stg_segments.segment
-        and stg_segments.is_built
 ),
 
 tracks_with_previous as (

@@ -1,10 +1,12 @@
 -- int_quality_positions: every row of the built segments with the positions the
--- plausibility checks read: as ingested ('raw') and, in a smoothed build, as smoothed.
--- one row per (positions, segment, vehicle_id, frame_id); positions 'raw' or 'smoothed'.
--- positions_key (0 raw, 1 smoothed) and segment_key (the segment's place in name order)
--- stand for them in the checks' windows: integer keys sort three times faster than text.
--- The 'smoothed' rows exist only when int_tracks_smoothed has rows ($smoothing sema);
--- lanes, lengths and speeds are the ingested ones in both.
+-- plausibility checks read: local_y as ingested and, in a smoothed build, as smoothed.
+-- one row per (segment, vehicle_id, frame_id).
+-- local_y_smoothed is null unless the build smooths (int_smoothing_kernel.smoothing
+-- 'sema'), when the rows come from int_tracks_smoothed, which carries both positions and
+-- the ingested lanes, lengths and speeds (no join back). One row carries both positions
+-- because the smoothing moves no row: the checks' pass along each vehicle then sorts the
+-- rows once for both. segment_key (the segment's place in name order) stands for the
+-- segment in the checks' windows: integer keys sort three times faster than text.
 -- materialised as: view
 -- task: stp, mtp, cslstm
 -- parameters: none
@@ -16,6 +18,10 @@ stg_tracks as not materialized (
 
 stg_segments as not materialized (
     select * from stg_segments
+),
+
+int_smoothing_kernel as not materialized (
+    select * from int_smoothing_kernel
 ),
 
 int_tracks_smoothed as not materialized (
@@ -32,32 +38,31 @@ segments_numbered as (
 
 raw_rows as (
     select
-        'raw' as positions,
-        0 as positions_key,
         segments_numbered.segment_key,
         stg_tracks.segment,
         stg_tracks.vehicle_id,
         stg_tracks.frame_id,
         stg_tracks.lane_id,
         stg_tracks.local_y,
+        null::double as local_y_smoothed,
         stg_tracks.v_length,
         stg_tracks.v_vel
     from stg_tracks
     inner join segments_numbered
         on stg_tracks.segment = segments_numbered.segment
+    cross join int_smoothing_kernel
+    where int_smoothing_kernel.smoothing <> 'sema'
 ),
 
 smoothed_rows as (
-    -- int_tracks_smoothed carries the ingested lanes, lengths and speeds: no join back
     select
-        'smoothed' as positions,
-        1 as positions_key,
         segments_numbered.segment_key,
         int_tracks_smoothed.segment,
         int_tracks_smoothed.vehicle_id,
         int_tracks_smoothed.frame_id,
         int_tracks_smoothed.lane_id,
-        int_tracks_smoothed.local_y,
+        int_tracks_smoothed.local_y_raw as local_y,
+        int_tracks_smoothed.local_y as local_y_smoothed,
         int_tracks_smoothed.v_length,
         int_tracks_smoothed.v_vel
     from int_tracks_smoothed

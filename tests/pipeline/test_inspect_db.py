@@ -59,7 +59,11 @@ def test_old_names_are_views_with_the_new_relations_rows(build_dir) -> None:
 
 def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
     as_views = [r for r in pipeline_relations("stp") if r.is_inspected_as_view]
-    assert [r.name for r in as_views] == ["int_tracks_ordered", "int_stp_track_rows"]
+    assert [r.name for r in as_views] == [
+        "int_tracks_smoothed",
+        "int_tracks_ordered",
+        "int_stp_track_rows",
+    ]
     con = duckdb.connect(str(build_dir / INSPECT_DB_NAME), read_only=True)
     try:
         kinds = dict(
@@ -77,6 +81,7 @@ def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
         for table in (
             "tracks",
             "stg_segments",
+            "int_smoothing_kernel",
             "int_tracks_smoothed",
             "int_slots",
             "int_stp_candidates_judged",
@@ -104,3 +109,39 @@ def test_inspected_views_are_views_with_the_tables_rows(build_dir) -> None:
         memory.close()
     finally:
         con.close()
+
+
+def test_a_smoothed_builds_positions_are_kept_as_their_sql(tmp_path) -> None:
+    # int_tracks_smoothed is a view in inspect.duckdb: queried there it gives the positions
+    # the build ran on, so the report recomputed from it is the one the build stored
+    path = tmp_path / "trajectories-0750am-0805am.csv"
+    write_recording(simulate(SynthConfig(minutes=1.0, seed=8)), path, fmt="csv")
+    params = BuildParams(val_size=0.2, smoothing="sema")
+    build([path], tmp_path / "b", params=params, progress=False)
+    inspect_path = str(tmp_path / "b" / INSPECT_DB_NAME)
+    con = duckdb.connect(inspect_path, read_only=True)
+    try:
+        kinds = dict(
+            con.execute("select table_name, table_type from information_schema.tables").fetchall()
+        )
+        assert kinds["int_tracks_smoothed"] == "VIEW"
+        ((n, moved),) = con.execute(
+            "select count(*), count(*) filter (where local_y <> local_y_raw)"
+            " from int_tracks_smoothed"
+        ).fetchall()
+        assert n > 1000 and moved > n // 2
+        stored = con.execute("select * from int_quality_checks order by all").fetchall()
+    finally:
+        con.close()
+    memory = duckdb.connect()
+    memory.execute("attach $p as built (read_only)", {"p": inspect_path})
+    memory.execute("create table int_tracks_smoothed as select * from built.int_tracks_smoothed")
+    for table in ("tracks", "stg_segments", "int_smoothing_kernel"):
+        memory.execute(f"create table {table} as select * from built.{table}")
+    for relation in pipeline_relations("stp"):
+        if relation.name == "stg_tracks" or relation.layer == "quality":
+            run_relation(memory, relation, params)
+    recomputed = memory.execute("select * from int_quality_checks order by all").fetchall()
+    assert [row[1] for row in recomputed] == ["raw", "smoothed"]
+    assert recomputed == stored
+    memory.close()

@@ -113,7 +113,13 @@ def _smoothing_rows() -> dict[str, np.ndarray]:
     parts.append(vehicle_rows(SEGMENT, 6, gap, 50.0, 30.0, 3, rng, 0.5))
     parts.append(vehicle_rows(SEGMENT, 7, np.arange(500, 520), 0.0, 25.0, 4, rng, 0.5))
     parts.append(vehicle_rows(OTHER, 7, np.arange(0, 45), 10.0, 25.0, 4, rng, 0.5))
-    return concat_rows(parts)
+    rows = concat_rows(parts)
+    # the other columns the tasks read, so that a test sees them carried through
+    n = len(rows["vehicle_id"])
+    rows["v_width"] = np.round(rng.uniform(5.0, 7.0, n), 1)
+    rows["preceding"] = rng.integers(0, 100, n)
+    rows["following"] = rng.integers(0, 100, n)
+    return rows
 
 
 @pytest.mark.parametrize("window_s", [0.5, 0.1, 1.2])
@@ -156,14 +162,45 @@ def test_task_relations_read_smoothed_positions_when_on() -> None:
         " using (segment, vehicle_id, frame_id)"
         " where int_tracks_ordered.local_y is distinct from int_tracks_smoothed.local_y"
         " or int_tracks_ordered.local_x is distinct from int_tracks_smoothed.local_x"
-        " or int_tracks_ordered.lane_id is distinct from ("
-        "   select lane_id from stg_tracks s where s.segment = int_tracks_ordered.segment"
-        "   and s.vehicle_id = int_tracks_ordered.vehicle_id"
-        "   and s.frame_id = int_tracks_ordered.frame_id)"
     ).fetchall()
     assert differ == 0
+    # every other column the tasks read is the input's
+    ((n, differ),) = con.sql(
+        "select count(*), count(*) filter (where"
+        " (p.lane_id, p.v_length, p.v_width, p.preceding, p.following)"
+        " is distinct from (s.lane_id, s.v_length, s.v_width, s.preceding, s.following))"
+        " from int_tracks_positioned p join stg_tracks s using (segment, vehicle_id, frame_id)"
+    ).fetchall()
+    assert n == len(rows["vehicle_id"]) and differ == 0
     # the report is given for both positions; the smoothed one from the smoothed tracks
     expected = ref.checks(rows | ref.smooth_tracks(rows, 0.5))
+    assert _sql_counts(con, "smoothed") == expected
+    assert _sql_counts(con) == ref.checks(rows)
+
+
+@pytest.mark.parametrize("frame_shift", [0, 3_000_000])
+def test_smoothed_overlaps_where_the_smoothing_reorders_vehicles(frame_shift: int) -> None:
+    # three vehicles half a foot apart in one lane, with a foot of noise: their raw order
+    # flips from frame to frame and the smoothed one far less, so many places are
+    # sorted again on the smoothed positions (frames beyond 2^21: the four-column sort)
+    rng = np.random.default_rng(21)
+    frames = np.arange(0, 300) + frame_shift
+    parts = [
+        vehicle_rows(SEGMENT, 201, frames, 100.0, 40.0, 2, rng, 1.0),
+        vehicle_rows(SEGMENT, 202, frames, 100.5, 40.0, 2, rng, 1.0),
+        vehicle_rows(SEGMENT, 203, frames, 101.0, 40.0, 2, rng, 1.0),
+    ]
+    rows = concat_rows(parts)
+    smoothed = rows | ref.smooth_tracks(rows, 0.5)
+
+    def order(y: np.ndarray) -> list[int]:
+        ranked = np.lexsort((rows["vehicle_id"], y, rows["frame_id"]))
+        return rows["vehicle_id"][ranked].tolist()
+
+    assert order(rows["local_y"]) != order(smoothed["local_y"])
+    con = run_sql_pipeline(tracks_frame(rows), PAPER_PRESET.replace(smoothing="sema"))
+    expected = ref.checks(smoothed)
+    assert expected[SEGMENT]["overlap"][0] > 0
     assert _sql_counts(con, "smoothed") == expected
     assert _sql_counts(con) == ref.checks(rows)
 
@@ -186,9 +223,15 @@ def test_a_default_build_reads_the_raw_positions() -> None:
     rows = _smoothing_rows()
     con = run_sql_pipeline(tracks_frame(rows))
     assert con.sql("select count(*) from int_tracks_smoothed").fetchall() == [(0,)]
-    ((differ,),) = con.sql(
-        "select count(*) from (select * from int_tracks_positioned except all"
-        " select * from stg_tracks)"
+    read = (
+        "select segment, vehicle_id, frame_id, local_x, local_y, v_length, v_width, lane_id,"
+        " preceding, following from {}"
+    )
+    ((missing, extra),) = con.sql(
+        f"select (select count(*) from ({read.format('stg_tracks')} except all"
+        f" select * from int_tracks_positioned)),"
+        f" (select count(*) from (select * from int_tracks_positioned except all"
+        f" {read.format('stg_tracks')}))"
     ).fetchall()
-    assert differ == 0
+    assert (missing, extra) == (0, 0)
     assert "quality_smoothed" not in sections_from_rows(check_rows(con))

@@ -14,7 +14,7 @@ from ngsim_pipeline.sql_files import TASKS, pipeline_relations
 RELATIONS = pipeline_relations()
 INPUT_TABLES = {"tracks", "ingest_report"}
 _READS = re.compile(r"\b(?:from|join)\s+([a-z_][a-z0-9_]*)", re.IGNORECASE)
-_CTE = re.compile(r"^([a-z_][a-z0-9_]*) as (?:not materialized )?\($", re.MULTILINE)
+_CTE = re.compile(r"^([a-z_][a-z0-9_]*) as (?:(?:not )?materialized )?\($", re.MULTILINE)
 _COMMENT = re.compile(r"--[^\n]*")
 LAYERS = [
     "staging",
