@@ -115,7 +115,7 @@ def test_a_smoothed_builds_positions_are_kept_as_their_sql(tmp_path) -> None:
     # int_tracks_smoothed is a view in inspect.duckdb: queried there it gives the positions
     # the build ran on, so the report recomputed from it is the one the build stored
     path = tmp_path / "trajectories-0750am-0805am.csv"
-    write_recording(simulate(SynthConfig(minutes=1.0, seed=8)), path, fmt="csv")
+    write_recording(simulate(SynthConfig(minutes=0.5, seed=8)), path, fmt="csv")
     params = BuildParams(val_size=0.2, smoothing="sema")
     build([path], tmp_path / "b", params=params, progress=False)
     inspect_path = str(tmp_path / "b" / INSPECT_DB_NAME)
