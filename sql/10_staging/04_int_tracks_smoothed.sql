@@ -40,12 +40,12 @@ int_smoothing_kernel as not materialized (
     select * from int_smoothing_kernel
 ),
 
-segments_numbered as (
+segments_smoothed as (
     -- integer keys: the windows below sort them about twice as fast as the names; none
     -- unless the build smooths, so that a default build reads no row of the tracks here
     select
         stg_segments.segment,
-        row_number() over (order by stg_segments.segment)::integer as segment_key
+        stg_segments.segment_key
     from stg_segments
     cross join int_smoothing_kernel
     where stg_segments.is_built and int_smoothing_kernel.smoothing = 'sema'
@@ -53,9 +53,9 @@ segments_numbered as (
 
 tracks_stepped as (
     select
-        segments_numbered.segment_key,
+        segments_smoothed.segment_key,
         -- one integer for (segment_key, vehicle_id), which the windows sort faster
-        segments_numbered.segment_key::bigint * 4294967296 + stg_tracks.vehicle_id
+        segments_smoothed.segment_key::bigint * 4294967296 + stg_tracks.vehicle_id
             as vehicle_key,
         stg_tracks.vehicle_id,
         stg_tracks.frame_id,
@@ -75,10 +75,10 @@ tracks_stepped as (
         lead(stg_tracks.local_x) over by_vehicle - stg_tracks.local_x as step_out_x,
         lead(stg_tracks.local_y) over by_vehicle - stg_tracks.local_y as step_out_y
     from stg_tracks
-    inner join segments_numbered
-        on stg_tracks.segment = segments_numbered.segment
+    inner join segments_smoothed
+        on stg_tracks.segment = segments_smoothed.segment
     window by_vehicle as (
-        partition by segments_numbered.segment_key::bigint * 4294967296 + stg_tracks.vehicle_id
+        partition by segments_smoothed.segment_key::bigint * 4294967296 + stg_tracks.vehicle_id
         order by stg_tracks.frame_id
     )
 ),
@@ -183,51 +183,44 @@ tracks_summed as (
         )
 ),
 
-summed_smoothed as (
-    -- x[i] + sum (x[k] - x[i]) r^|i-k| / sum r^|i-k|, both sums times (1 - r)
+tracks_sides as (
+    -- sum (x[k] - x[i]) r^|i-k| over the window, and sum r^|i-k|, both times (1 - r)
     select
-        tracks_summed.segment_key,
-        tracks_summed.vehicle_id,
-        tracks_summed.frame_id,
-        tracks_summed.local_x
-        + (
-            tracks_summed.ahead_x / tracks_summed.decay
-            - tracks_summed.behind_x * tracks_summed.decay
-            - exp(-(tracks_summed.reach_rows + 1) / int_smoothing_kernel.delta)
-            * (tracks_summed.span_ahead_x - tracks_summed.span_behind_x)
-        )
-        / (
-            1 - int_smoothing_kernel.ratio
-            + 2
-            * int_smoothing_kernel.ratio
-            * (1 - exp(-tracks_summed.reach_rows / int_smoothing_kernel.delta))
-        )
-            as local_x,
-        tracks_summed.local_y
-        + (
-            tracks_summed.ahead_y / tracks_summed.decay
-            - tracks_summed.behind_y * tracks_summed.decay
-            - exp(-(tracks_summed.reach_rows + 1) / int_smoothing_kernel.delta)
-            * (tracks_summed.span_ahead_y - tracks_summed.span_behind_y)
-        )
-        / (
-            1 - int_smoothing_kernel.ratio
-            + 2
-            * int_smoothing_kernel.ratio
-            * (1 - exp(-tracks_summed.reach_rows / int_smoothing_kernel.delta))
-        )
-            as local_y,
-        tracks_summed.local_x as local_x_raw,
-        tracks_summed.local_y as local_y_raw,
-        tracks_summed.lane_id,
-        tracks_summed.v_length,
-        tracks_summed.v_vel,
-        tracks_summed.v_width,
-        tracks_summed.preceding,
-        tracks_summed.following
+        tracks_summed.*,
+        tracks_summed.ahead_x / tracks_summed.decay
+        - tracks_summed.behind_x * tracks_summed.decay
+        - exp(-(tracks_summed.reach_rows + 1) / int_smoothing_kernel.delta)
+        * (tracks_summed.span_ahead_x - tracks_summed.span_behind_x) as pull_x,
+        tracks_summed.ahead_y / tracks_summed.decay
+        - tracks_summed.behind_y * tracks_summed.decay
+        - exp(-(tracks_summed.reach_rows + 1) / int_smoothing_kernel.delta)
+        * (tracks_summed.span_ahead_y - tracks_summed.span_behind_y) as pull_y,
+        1 - int_smoothing_kernel.ratio
+        + 2
+        * int_smoothing_kernel.ratio
+        * (1 - exp(-tracks_summed.reach_rows / int_smoothing_kernel.delta)) as weight
     from tracks_summed
     cross join int_smoothing_kernel
     where not tracks_summed.is_straddling
+),
+
+summed_smoothed as (
+    -- x[i] + sum (x[k] - x[i]) r^|i-k| / sum r^|i-k|
+    select
+        tracks_sides.segment_key,
+        tracks_sides.vehicle_id,
+        tracks_sides.frame_id,
+        tracks_sides.local_x + tracks_sides.pull_x / tracks_sides.weight as local_x,
+        tracks_sides.local_y + tracks_sides.pull_y / tracks_sides.weight as local_y,
+        tracks_sides.local_x as local_x_raw,
+        tracks_sides.local_y as local_y_raw,
+        tracks_sides.lane_id,
+        tracks_sides.v_length,
+        tracks_sides.v_vel,
+        tracks_sides.v_width,
+        tracks_sides.preceding,
+        tracks_sides.following
+    from tracks_sides
 ),
 
 tracks_straddling as (
@@ -345,7 +338,7 @@ rows_smoothed as (
 
 tracks_smoothed as (
     select
-        segments_numbered.segment,
+        segments_smoothed.segment,
         rows_smoothed.vehicle_id,
         rows_smoothed.frame_id,
         rows_smoothed.local_x,
@@ -359,8 +352,8 @@ tracks_smoothed as (
         rows_smoothed.preceding,
         rows_smoothed.following
     from rows_smoothed
-    inner join segments_numbered
-        on rows_smoothed.segment_key = segments_numbered.segment_key
+    inner join segments_smoothed
+        on rows_smoothed.segment_key = segments_smoothed.segment_key
 )
 
 select * from tracks_smoothed

@@ -5,8 +5,8 @@
 -- 'sema'), when the rows come from int_tracks_smoothed, which carries both positions and
 -- the ingested lanes, lengths and speeds (no join back). One row carries both positions
 -- because the smoothing moves no row: the checks' pass along each vehicle then sorts the
--- rows once for both. segment_key (the segment's place in name order) stands for the
--- segment in the checks' windows: integer keys sort three times faster than text.
+-- rows once for both. segment_key (stg_segments') stands for the segment in the checks'
+-- windows: integer keys sort three times faster than text.
 -- materialised as: view
 -- task: stp, mtp, cslstm
 -- parameters: none
@@ -28,17 +28,17 @@ int_tracks_smoothed as not materialized (
     select * from int_tracks_smoothed
 ),
 
-segments_numbered as (
+segments_built as (
     select
         stg_segments.segment,
-        row_number() over (order by stg_segments.segment)::integer as segment_key
+        stg_segments.segment_key
     from stg_segments
     where stg_segments.is_built
 ),
 
 raw_rows as (
     select
-        segments_numbered.segment_key,
+        segments_built.segment_key,
         stg_tracks.segment,
         stg_tracks.vehicle_id,
         stg_tracks.frame_id,
@@ -48,15 +48,15 @@ raw_rows as (
         stg_tracks.v_length,
         stg_tracks.v_vel
     from stg_tracks
-    inner join segments_numbered
-        on stg_tracks.segment = segments_numbered.segment
+    inner join segments_built
+        on stg_tracks.segment = segments_built.segment
     cross join int_smoothing_kernel
     where int_smoothing_kernel.smoothing <> 'sema'
 ),
 
 smoothed_rows as (
     select
-        segments_numbered.segment_key,
+        segments_built.segment_key,
         int_tracks_smoothed.segment,
         int_tracks_smoothed.vehicle_id,
         int_tracks_smoothed.frame_id,
@@ -66,8 +66,8 @@ smoothed_rows as (
         int_tracks_smoothed.v_length,
         int_tracks_smoothed.v_vel
     from int_tracks_smoothed
-    inner join segments_numbered
-        on int_tracks_smoothed.segment = segments_numbered.segment
+    inner join segments_built
+        on int_tracks_smoothed.segment = segments_built.segment
 )
 
 select * from raw_rows

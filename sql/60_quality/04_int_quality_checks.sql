@@ -31,21 +31,21 @@ stg_segments as not materialized (
     select * from stg_segments
 ),
 
-segments_numbered as (
-    -- numbered as in int_quality_positions, so that the passes below carry integers only
+segments_built as (
+    -- segment_key as in int_quality_positions, so that the passes below carry integers only
     select
         stg_segments.segment,
-        row_number() over (order by stg_segments.segment)::integer as segment_key
+        stg_segments.segment_key
     from stg_segments
     where stg_segments.is_built
 ),
 
 names as (
     select
-        segments_numbered.*,
+        segments_built.*,
         positions.positions,
         positions.positions_key
-    from segments_numbered
+    from segments_built
     cross join (values ('raw', 0), ('smoothed', 1)) as positions (positions, positions_key)
 ),
 
